@@ -1,0 +1,51 @@
+# slsim: two commands do all the set-up (README "Quick start").
+#   make demo   create .venv, install what is missing, run the main job
+#   make test   the same set-up, then the test suite
+SHELL := /bin/bash
+VENV ?= .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.slsim-installed
+PYTHON ?= python3
+
+.PHONY: setup llvm demo test bench spectra clean
+
+setup: llvm $(STAMP)
+
+# Mitsuba's LLVM variants need libLLVM 19 (Debian's 15/16 abort at render
+# time). Install it when missing and we are root; otherwise warn: slsim then
+# falls back to the slow scalar_spectral variant.
+llvm:
+	@if ldconfig -p 2>/dev/null | grep -q 'libLLVM\(-19\|\.so\.19\)'; then :; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	  echo "installing libllvm19 for Mitsuba's LLVM variants"; \
+	  apt-get install -y -qq libllvm19 >/dev/null 2>&1 || \
+	  { apt-get update -qq >/dev/null 2>&1 && apt-get install -y -qq libllvm19 >/dev/null 2>&1; } || \
+	  echo "warning: could not install libllvm19; slsim will render with scalar_spectral (slow)"; \
+	else echo "warning: libLLVM 19 not found (install libllvm19 as root); slsim will render with scalar_spectral (slow)"; fi
+
+$(PY):
+	$(PYTHON) -m venv $(VENV)
+
+$(STAMP): pyproject.toml | $(PY)
+	$(PY) -m pip install --quiet --disable-pip-version-check --upgrade pip
+	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[test]'
+	@touch $@
+
+demo: setup
+	$(VENV)/bin/slsim design scenes/bumper_night_1p2m.yaml
+	$(VENV)/bin/slsim design scenes/bumper_day_1p2m.yaml
+	$(VENV)/bin/slsim budget scenes/pixl_sparse.yaml
+	$(VENV)/bin/slsim budget scenes/lunar_polar_day.yaml
+
+test: setup
+	$(PY) -m pytest -q
+
+bench: setup
+	$(PY) -m benchmarks
+
+# Regenerate the modelled curves in spectra/ (the tests check they match).
+spectra: setup
+	$(PY) -m slsim.spectral.modelled spectra
+
+clean:
+	rm -rf $(VENV) .pytest_cache build *.egg-info

@@ -1,0 +1,69 @@
+# Shared rig of the rover "virtual bumper" (seed 000 Sec V). Not a scene on
+# its own: day/night/lunar variants extend it and add `environment`.
+name: bumper
+description: >
+  Seed 000 virtual bumper: Allied Vision Manta (Sony ICX267) camera and an
+  11-dot 660 nm laser projector, baseline 26 cm, pitch 28 deg.
+
+camera:
+  sensor:
+    name: Sony ICX267 (Allied Vision Manta)
+    width_px: 1292
+    height_px: 964
+    pixel_pitch_x_um: 4.65
+    pixel_pitch_y_um: 4.65
+    quantum_efficiency: qe_icx267
+    # ICX267-class interline CCD; no EMVA 1288 report was at hand, these are
+    # typical values for 4.65 um interline CCDs (assumption).
+    full_well_e: 10000
+    read_noise_e: 12
+    dark_current_e_per_s: 5
+    dark_reference_temperature_c: 25
+    temperature_c: 25
+    adc_bits: 8
+  lens:
+    focal_length_mm: 3.5
+    f_number: 5.6
+    transmission: lens_multicoated
+  filter: filter_bumper_660nm
+
+rig:
+  baseline_m: 0.26
+  pitch_deg: 28
+  slant_range_m: 1.2
+
+projectors:
+  - name: laser
+    wavelength_nm: 660
+    line_width_nm: 1.0
+    # Seed 000 gives no laser power; 50 mW with a 70 % diffractive dot
+    # generator is typical of commercial 660 nm 11-dot modules (assumption).
+    power_w: 0.050
+    grating_efficiency: 0.7
+    optics_efficiency: 0.9
+    beams:
+      layout: row
+      count: 11
+      # 20 px neutral dot spacing (seed 000 Sec V): atan(20 * 4.65 um / 3.5 mm)
+      inter_beam_angle_deg: 1.522
+    waist_radius_x_mm: 1.5
+    waist_radius_y_mm: 1.5
+    divergence_mrad: 1.0
+    beam_nonuniformity: 0.1
+
+terrain:
+  surface:
+    material: lambertian
+    albedo: terrain_pea_gravel
+
+traverse:
+  speed_m_per_s: 0.10
+  frame_rate_hz: 0.5
+  processing_latency_s: 0.5
+  braking_distance_m: 0.02
+
+hazard:
+  min_obstacle_height_m: 0.10
+  # Swath the 11 dots span at 1.2 m (10 x 1.522 deg); seed 000 gives no w.
+  swath_width_m: 0.30
+  contrast_threshold: 2.0

@@ -1,0 +1,6 @@
+# Seed 000 day test, second (0.7 m) mechanical configuration.
+extends: bumper_day_1p2m.yaml
+name: bumper_day_0p7m
+description: Virtual bumper by day, slant range 0.7 m (seed 000's closer configuration).
+rig:
+  slant_range_m: 0.7

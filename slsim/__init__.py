@@ -1,0 +1,14 @@
+"""slsim: a physically based simulator of laser-dot structured-light sensors.
+
+The package follows one physical chain::
+
+    scene YAML -> slsim.config -> slsim.design (closed-form seed equations)
+                               -> world -> render -> camera -> detectors -> score
+
+Importing :mod:`slsim` is cheap: no renderer, colour-science or pvlib is
+imported until a function that needs it runs.
+"""
+
+__version__ = "0.1.0"
+
+__all__ = ["__version__"]

@@ -1,0 +1,307 @@
+"""Typed scene model: what a scene YAML file may contain.
+
+Units are SI and carried in every field name (wavelength in nm). Unknown
+keys are errors. Angle conventions are written on the field that defines
+them.
+
+Frames
+------
+*Rover frame*: x to the right, y forward (direction of travel), z up; the
+flat ground is z = 0.
+
+*Camera frame*: x right in the image, y down in the image, z along the
+optical axis. The projector frame has the same orientation, displaced by
+``rig.baseline_m`` along camera +x (seed 000 Sec III: "same roll, pitch,
+yaw ... separated only by a horizontal baseline b").
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal, Union
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+Positive = Annotated[float, Field(gt=0)]
+NonNegative = Annotated[float, Field(ge=0)]
+Fraction = Annotated[float, Field(gt=0, le=1)]
+UnitInterval = Annotated[float, Field(ge=0, le=1)]
+#: A spectrum: a number (spectrally flat) or a curve name from ``spectra/``
+#: (see ``slsim spectra``) such as ``qe_icx267`` or ``cie:LED-B3``.
+SpectrumRef = Union[Annotated[float, Field(ge=0)], str]
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+# --------------------------------------------------------------------------- sun and body
+class Atmosphere(Strict):
+    """SPECTRL2 clear-sky inputs (used only with ``spectrum: spectrl2``)."""
+
+    surface_pressure_pa: Positive = 101325.0
+    precipitable_water_cm: NonNegative = 1.42
+    ozone_atm_cm: NonNegative = 0.344
+    aerosol_turbidity_500nm: NonNegative = 0.084
+    ground_albedo: UnitInterval = 0.2
+    day_of_year: Annotated[int, Field(ge=1, le=366)] = 172
+
+
+class Sun(Strict):
+    """The Sun as seen from the scene.
+
+    ``elevation_deg`` is the angle of the Sun above the local horizontal
+    plane (90 = zenith). ``azimuth_deg`` is measured in the horizontal
+    plane from the rover's forward axis (+y), positive clockwise seen from
+    above (towards +x, the rover's right): 0 = Sun straight ahead, 180 =
+    Sun behind the rover (low phase angle, opposition brightening).
+    """
+
+    spectrum: Literal["blackbody", "astm_g173_extraterrestrial", "astm_g173_direct",
+                      "astm_g173_global", "spectrl2"] = "blackbody"
+    temperature_k: Positive = 5772.0
+    #: Heliocentric distance; when omitted it follows from ``environment.body``
+    #: and ``orbit_position``.
+    distance_au: Positive | None = None
+    orbit_position: Literal["mean", "perihelion", "aphelion"] = "mean"
+    elevation_deg: Annotated[float, Field(ge=-90, le=90)]
+    azimuth_deg: float = 0.0
+    atmosphere: Atmosphere = Atmosphere()
+
+
+class Environment(Strict):
+    body: Literal["earth", "moon", "mars"]
+    #: ``null`` means night: no Sun at all.
+    sun: Sun | None = None
+
+
+# --------------------------------------------------------------------------- camera
+class Sensor(Strict):
+    """Detector: geometry, spectral QE and the noise figures of seed 001 Sec II.
+
+    Names follow EMVA 1288 where it has one (QE, saturation capacity,
+    dark current, temporal dark noise).
+    """
+
+    name: str = "sensor"
+    width_px: Annotated[int, Field(gt=0)]
+    height_px: Annotated[int, Field(gt=0)]
+    pixel_pitch_x_um: Positive
+    pixel_pitch_y_um: Positive
+    quantum_efficiency: SpectrumRef
+    full_well_e: Positive
+    read_noise_e: NonNegative
+    dark_current_e_per_s: NonNegative = 0.0
+    dark_reference_temperature_c: float = 20.0
+    #: Temperature rise that doubles the dark current.
+    dark_doubling_temperature_c: Positive = 6.3
+    temperature_c: float = 20.0
+    adc_bits: Annotated[int, Field(ge=1, le=16)] = 8
+
+
+class Lens(Strict):
+    focal_length_mm: Positive
+    f_number: Positive
+    transmission: SpectrumRef = 1.0
+
+
+class Camera(Strict):
+    sensor: Sensor
+    lens: Lens
+    #: Band-pass filter in front of the lens (1.0 = none).
+    filter: SpectrumRef = 1.0
+
+
+# --------------------------------------------------------------------------- projectors
+class BeamRow(Strict):
+    """N beams in one fan, ``inter_beam_angle_deg`` apart (seed 000 Fig. 5).
+
+    The fan lies in the plane spanned by the baseline (camera x) and the
+    optical axis, so every dot stays on one image row (the epipolar line).
+    """
+
+    layout: Literal["row"]
+    count: Annotated[int, Field(gt=0)]
+    inter_beam_angle_deg: Positive
+
+
+class BeamGrid(Strict):
+    """A rows x columns grid of beams (seed 001 dense 15 / sparse 35).
+
+    ``pitch_x_deg`` is the angle between neighbouring columns (about camera
+    y), ``pitch_y_deg`` between neighbouring rows (about camera x).
+    """
+
+    layout: Literal["grid"]
+    rows: Annotated[int, Field(gt=0)]
+    columns: Annotated[int, Field(gt=0)]
+    pitch_x_deg: Positive
+    pitch_y_deg: Positive
+
+
+class Projector(Strict):
+    """A laser dot projector: a diode, a diffraction grating and optics.
+
+    ``power_w`` is the diode's emitted power; each beam carries
+    power_w x grating_efficiency x optics_efficiency / beam count (seed 001
+    Sec II). Beams are Gaussian with 1/e^2 waist radii ``waist_radius_x_mm``
+    and ``waist_radius_y_mm`` and half-angle 1/e^2 divergence
+    ``divergence_mrad``: w(z) = sqrt(w0^2 + (theta z)^2).
+
+    ``toe_in_x_deg`` / ``toe_in_y_deg`` rotate the whole pattern about
+    camera y / camera x, towards the camera axis for positive values (PIXL
+    tilts its lasers so the spots meet the camera axis at the standoff).
+    """
+
+    name: str
+    wavelength_nm: Positive
+    #: Full width at half maximum of the (Gaussian) laser line.
+    line_width_nm: Positive = 1.0
+    power_w: Positive
+    grating_efficiency: Fraction = 1.0
+    optics_efficiency: Fraction = 1.0
+    beams: Annotated[Union[BeamRow, BeamGrid], Field(discriminator="layout")]
+    waist_radius_x_mm: Positive
+    waist_radius_y_mm: Positive
+    divergence_mrad: NonNegative = 0.0
+    #: Largest shortfall of a beam's power relative to the brightest, as a
+    #: fraction (seed 001: "varies up to 30 %").
+    beam_nonuniformity: Annotated[float, Field(ge=0, lt=1)] = 0.0
+    toe_in_x_deg: float = 0.0
+    toe_in_y_deg: float = 0.0
+    #: Laser wavelength drift with diode temperature, and how well that
+    #: temperature is known (seed 001 Table 2: 0.3 nm/C, known to 10 C).
+    wavelength_drift_nm_per_c: float = 0.3
+    temperature_uncertainty_c: NonNegative = 10.0
+    enabled: bool = True
+
+    @property
+    def beam_count(self) -> int:
+        b = self.beams
+        return b.count if isinstance(b, BeamRow) else b.rows * b.columns
+
+
+class LedBank(Strict):
+    """Context-imaging LEDs (seed 001 Sec II): ``count`` LEDs of radiant
+    intensity ``radiant_intensity_w_per_sr`` each, ``distance_m`` from the
+    target, spectral shape ``spectrum`` (relative, normalised here)."""
+
+    count: Annotated[int, Field(gt=0)]
+    radiant_intensity_w_per_sr: Positive
+    distance_m: Positive
+    #: Full beam angle of each LED.
+    beam_angle_deg: Annotated[float, Field(gt=0, le=180)] = 120.0
+    spectrum: str = "cie:LED-B3"
+    enabled: bool = False
+
+
+# --------------------------------------------------------------------------- rig and surfaces
+class Rig(Strict):
+    """Camera + projector mounting (seed 000 Fig. 7).
+
+    ``pitch_deg`` is theta of seed 000 Eq. 6-9: the angle between the
+    optical axis (and the parallel central beam) and the downward vertical.
+    Hence an obstacle of height dh shifts the dot by dr = dh / cos(theta)
+    along the beam (Eq. 8), and the central dot meets flat ground
+    r sin(theta) ahead of the sensor (Eq. 9's text). 0 = looking straight
+    down. ``slant_range_m`` is r, the distance from the sensor to flat
+    ground along the central beam (seed 000's "target distance").
+    """
+
+    baseline_m: Positive
+    pitch_deg: Annotated[float, Field(ge=0, lt=90)]
+    roll_deg: float = 0.0
+    yaw_deg: float = 0.0
+    slant_range_m: Positive
+    #: Thermal expansion of the structure between camera and projector
+    #: (seed 001 Fig. 3: aluminium), and the temperatures it is calibrated
+    #: at and operated at.
+    structure_cte_per_k: NonNegative = 23.1e-6
+    calibration_temperature_c: float = 20.0
+    operating_temperature_c: float = 20.0
+
+    @property
+    def mount_height_m(self) -> float:
+        import math
+
+        return self.slant_range_m * math.cos(math.radians(self.pitch_deg))
+
+
+class Surface(Strict):
+    """Reflectance of terrain or target.
+
+    ``lunar_lambert`` is seed 000 Eq. 4 with McEwen's L(alpha); ``albedo``
+    is R0(lambda) there, and the plain albedo for ``lambertian``.
+    """
+
+    material: Literal["lambertian", "lunar_lambert"] = "lambertian"
+    albedo: SpectrumRef
+
+
+class Terrain(Strict):
+    """The ground (or target) plane and its surface.
+
+    The plane passes through the point where the rig's central ray meets
+    it at ``rig.slant_range_m``. ``slope_deg`` is the angle of its normal
+    from the vertical; ``slope_azimuth_deg`` is the direction the normal
+    leans towards, measured like the Sun's azimuth (from rover +y,
+    clockwise seen from above, 90 = towards the rover's right).
+    """
+
+    surface: Surface
+    slope_deg: Annotated[float, Field(ge=0, lt=90)] = 0.0
+    slope_azimuth_deg: float = 0.0
+
+    @property
+    def normal(self):
+        import math
+
+        import numpy as np
+
+        t, a = math.radians(self.slope_deg), math.radians(self.slope_azimuth_deg)
+        return np.array([math.sin(t) * math.sin(a), math.sin(t) * math.cos(a), math.cos(t)])
+
+
+# --------------------------------------------------------------------------- operations
+class Traverse(Strict):
+    """Rover motion and timing (seed 000 Sec V-VI)."""
+
+    speed_m_per_s: NonNegative = 0.0
+    frame_rate_hz: Positive = 1.0
+    processing_latency_s: NonNegative = 0.0
+    braking_distance_m: NonNegative = 0.0
+
+
+class Hazard(Strict):
+    """Hazard-detection requirements (seed 000 Sec III)."""
+
+    #: Smallest obstacle to detect (dh of Eq. 8).
+    min_obstacle_height_m: Positive
+    #: Swath w perpendicular to travel that the dots must cover (Eq. 9).
+    swath_width_m: Positive
+    #: Threshold T of Eq. 1 on (L_laser + L_sun) / L_sun.
+    contrast_threshold: Annotated[float, Field(gt=1)] = 2.0
+
+
+class Scene(Strict):
+    """A complete scene: what ``slsim design``/``budget`` and renders read."""
+
+    name: str
+    description: str = ""
+    environment: Environment
+    camera: Camera
+    rig: Rig
+    projectors: Annotated[list[Projector], Field(min_length=1)]
+    leds: LedBank | None = None
+    terrain: Terrain
+    traverse: Traverse = Traverse()
+    hazard: Hazard | None = None
+    #: Exposure of the laser frame; ``null`` = expose to full well.
+    exposure_s: Positive | None = None
+
+    @model_validator(mode="after")
+    def _unique_projector_names(self) -> "Scene":
+        names = [p.name for p in self.projectors]
+        dupes = sorted({n for n in names if names.count(n) > 1})
+        if dupes:
+            raise ValueError(f"projector names must be unique, repeated: {', '.join(dupes)}")
+        return self

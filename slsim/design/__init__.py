@@ -1,0 +1,11 @@
+"""Closed-form sensor design tools (seed 000 Eq. 1-10, seed 001 Eq. 1-8).
+
+Pure functions live in :mod:`.geometry`, :mod:`.radiometry`, :mod:`.noise`
+and :mod:`.thermal`; :mod:`.sources` evaluates them for a scene's lights,
+and :mod:`.report` assembles what the ``design`` and ``budget`` commands
+print.
+"""
+
+from slsim.design.report import Budget, Design, budget, design
+
+__all__ = ["Budget", "Design", "budget", "design"]

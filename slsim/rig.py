@@ -1,0 +1,137 @@
+"""Rig geometry: camera pose, projector pose and beam directions.
+
+Rover frame: x right, y forward, z up, flat ground at z = 0. Camera
+frame: x right in the image, y down in the image, z along the optical
+axis. ``Rig.pitch_deg`` (theta of seed 000 Eq. 6-9) is the angle between
+the optical axis and the downward vertical, so the axis in the rover
+frame is (0, sin theta, -cos theta). Yaw turns the rig about rover z
+(positive to the left, counter-clockwise from above), roll turns it about
+the optical axis.
+
+Beams leave a diffraction grating in the projector frame (same
+orientation as the camera, offset ``baseline_m`` along camera +x). Order
+m of a grating of period Lambda leaves at sin(theta_m) = m lambda /
+Lambda; the period is chosen so that order 1 leaves at the configured
+inter-beam angle at the design wavelength.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from slsim.config.models import BeamGrid, BeamRow, Projector, Rig
+
+
+def _rot_x(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def _rot_y(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def _rot_z(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+@dataclass(frozen=True)
+class RigPose:
+    """Camera and projector placement in the rover frame [m]."""
+
+    camera_position_m: np.ndarray
+    #: Columns are the camera x, y, z axes expressed in the rover frame.
+    camera_to_rover: np.ndarray
+    projector_position_m: np.ndarray
+
+
+def rig_pose(rig: Rig) -> RigPose:
+    """Pose of a rig whose central ray meets flat ground at ``slant_range_m``."""
+    theta = math.radians(rig.pitch_deg)
+    z_axis = np.array([0.0, math.sin(theta), -math.cos(theta)])
+    x_axis = np.array([1.0, 0.0, 0.0])
+    y_axis = np.cross(z_axis, x_axis)
+    base = np.column_stack([x_axis, y_axis, z_axis])
+    rotation = _rot_z(math.radians(rig.yaw_deg)) @ base @ _rot_z(math.radians(rig.roll_deg))
+    camera = np.array([0.0, 0.0, rig.mount_height_m])
+    projector = camera + rotation @ np.array([rig.baseline_m, 0.0, 0.0])
+    return RigPose(camera, rotation, projector)
+
+
+def grating_orders(projector: Projector) -> np.ndarray:
+    """Integer diffraction orders (m_x, m_y) of every beam, shape (N, 2),
+    row-major from the top-left beam as seen by the camera."""
+    beams = projector.beams
+    if isinstance(beams, BeamRow):
+        m = np.arange(beams.count) - (beams.count - 1) / 2
+        return np.column_stack([m, np.zeros_like(m)])
+    assert isinstance(beams, BeamGrid)
+    my, mx = np.meshgrid(np.arange(beams.rows) - (beams.rows - 1) / 2,
+                         np.arange(beams.columns) - (beams.columns - 1) / 2, indexing="ij")
+    return np.column_stack([mx.ravel(), my.ravel()])
+
+
+def grating_period_nm(projector: Projector) -> tuple[float, float]:
+    """Grating periods (x, y) putting order 1 at the configured angles."""
+    beams = projector.beams
+    if isinstance(beams, BeamRow):
+        gx, gy = beams.inter_beam_angle_deg, beams.inter_beam_angle_deg
+    else:
+        gx, gy = beams.pitch_x_deg, beams.pitch_y_deg
+    lam = projector.wavelength_nm
+    return lam / math.sin(math.radians(gx)), lam / math.sin(math.radians(gy))
+
+
+def beam_directions_projector(projector: Projector, wavelength_nm: float | None = None) -> np.ndarray:
+    """Unit beam directions in the projector frame, shape (N, 3).
+
+    Grating equation: direction cosines (m_x lambda/Lambda_x,
+    m_y lambda/Lambda_y), then the toe-in rotation (towards -x for
+    positive ``toe_in_x_deg``, i.e. towards a camera on the projector's
+    left; towards -y for positive ``toe_in_y_deg``).
+    """
+    lam = projector.wavelength_nm if wavelength_nm is None else wavelength_nm
+    period_x, period_y = grating_period_nm(projector)
+    orders = grating_orders(projector)
+    u = orders[:, 0] * lam / period_x
+    v = orders[:, 1] * lam / period_y
+    w2 = 1.0 - u**2 - v**2
+    if np.any(w2 <= 0):
+        raise ValueError(f"projector {projector.name!r}: some orders are evanescent")
+    d = np.column_stack([u, v, np.sqrt(w2)])
+    toe = _rot_y(-math.radians(projector.toe_in_x_deg)) @ _rot_x(math.radians(projector.toe_in_y_deg))
+    return d @ toe.T
+
+
+def central_ground_point(rig: Rig) -> np.ndarray:
+    """Where the optical axis meets flat ground: (0, r sin theta, 0) before yaw."""
+    pose = rig_pose(rig)
+    return pose.camera_position_m + rig.slant_range_m * pose.camera_to_rover[:, 2]
+
+
+def intersect_plane(origin: np.ndarray, directions: np.ndarray, plane_point: np.ndarray,
+                    plane_normal: np.ndarray) -> np.ndarray:
+    """Points where rays from ``origin`` meet a plane, going forwards (NaN if never)."""
+    denom = directions @ plane_normal
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = ((plane_point - origin) @ plane_normal) / denom
+    t = np.where((denom < 0) & (t > 0), t, np.nan)
+    return origin + t[:, None] * directions
+
+
+def project_to_pixels(points_m: np.ndarray, pose: RigPose, focal_length_m: float,
+                      pitch_x_m: float, pitch_y_m: float, width_px: int, height_px: int) -> np.ndarray:
+    """Pinhole projection of rover-frame points to pixel coordinates (u, v).
+
+    Pixel centres are at integer + 0.5; (0, 0) is the top-left corner of
+    the image; the principal point is the image centre.
+    """
+    cam = (points_m - pose.camera_position_m) @ pose.camera_to_rover
+    u = focal_length_m / pitch_x_m * cam[:, 0] / cam[:, 2] + width_px / 2
+    v = focal_length_m / pitch_y_m * cam[:, 1] / cam[:, 2] + height_px / 2
+    return np.column_stack([u, v])

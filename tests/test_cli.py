@@ -1,0 +1,70 @@
+"""The command line: JSON keys, tables, help and a light import."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+from typer.testing import CliRunner
+
+from conftest import SCENES
+from slsim.cli import app
+
+runner = CliRunner()
+
+
+def _json(*args):
+    result = runner.invoke(app, list(args))
+    assert result.exit_code == 0, result.output
+    return json.loads(result.stdout)
+
+
+def test_design_json_keys():
+    d = _json("design", str(SCENES / "bumper_night_1p2m.yaml"), "--json")
+    for key in ("min_disparity_px", "range_resolution_m_per_px", "beams_required", "dot_spacing_px",
+                "contrast_ratio", "contrast_ok", "stop_distance_ok"):
+        assert key in d
+    assert d["min_disparity_px"] == pytest.approx(15.9, rel=0.05)
+
+
+def test_budget_json_keys():
+    b = _json("budget", str(SCENES / "pixl_sparse.yaml"), "--json")
+    assert set(b["electron_rate_e_per_s"]) >= {"sun", "laser", "led"}
+    assert set(b["noise_e"]) >= {"shot", "read", "quantisation", "dark"}
+    assert b["snr"] == pytest.approx(297, rel=0.01)
+    assert b["exposure_to_full_well_s"] == pytest.approx(11.5e-3, rel=0.15)
+
+
+def test_tables_print():
+    out = runner.invoke(app, ["design", str(SCENES / "bumper_day_1p2m.yaml")])
+    assert out.exit_code == 0 and "min disparity" in out.stdout and "contrast" in out.stdout
+    out = runner.invoke(app, ["budget", str(SCENES / "pixl_dense.yaml")])
+    assert out.exit_code == 0 and "SNR" in out.stdout
+
+
+@pytest.mark.parametrize("args", [["--help"], ["design", "--help"], ["budget", "--help"], ["spectra", "--help"]])
+def test_help(args):
+    out = runner.invoke(app, args)
+    assert out.exit_code == 0 and "Usage" in out.stdout
+
+
+def test_spectra_listing_and_unknown_name():
+    out = runner.invoke(app, ["spectra"])
+    assert "qe_pixl_ccd" in out.stdout
+    out = runner.invoke(app, ["spectra", "lunar_soil_12001"])
+    assert "not a measurement" in out.stdout
+    out = runner.invoke(app, ["spectra", "nonesuch"])
+    assert out.exit_code == 2
+
+
+def test_missing_scene_file_exits_2(tmp_path):
+    out = runner.invoke(app, ["design", str(tmp_path / "none.yaml")])
+    assert out.exit_code == 2 and "no such scene file" in out.stderr
+
+
+def test_import_is_light():
+    code = ("import sys, slsim, slsim.config, slsim.cli; "
+            "heavy = [m for m in ('mitsuba', 'drjit', 'colour', 'pvlib', 'matplotlib') if m in sys.modules]; "
+            "print(heavy)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"

@@ -1,0 +1,126 @@
+"""Scene files: inheritance, validation and the clear-error contract."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from conftest import SCENES, load
+from slsim.config import ConfigError, load_scene
+
+SHIPPED = sorted(p.stem for p in SCENES.glob("*.yaml") if not p.name.startswith("_"))
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_scenes_validate(name):
+    s = load(name)
+    assert s.name == name
+
+
+def test_expected_scenes_ship():
+    assert {"bumper_day_0p7m", "bumper_day_1p2m", "bumper_night_1p2m", "lunar_polar_day",
+            "lunar_polar_night", "pixl_dense", "pixl_sparse"} <= set(SHIPPED)
+
+
+def test_day_and_night_differ_only_in_the_sun():
+    day, night = load("bumper_day_1p2m").model_dump(), load("bumper_night_1p2m").model_dump()
+    diff = {k for k in day if day[k] != night[k]}
+    assert diff == {"name", "description", "environment"}
+    assert night["environment"]["sun"] is None
+
+
+def test_named_lists_merge_by_name():
+    dense, sparse = load("pixl_dense"), load("pixl_sparse")
+    assert [(p.name, p.enabled) for p in dense.projectors] == [("dense", True), ("sparse", False)]
+    assert [(p.name, p.enabled) for p in sparse.projectors] == [("dense", False), ("sparse", True)]
+    assert sparse.projectors[1].beam_count == 35 and sparse.projectors[1].power_w == 0.05
+
+
+def test_seed_numbers_in_scenes():
+    b = load("bumper_day_0p7m")
+    assert (b.rig.baseline_m, b.rig.pitch_deg, b.rig.slant_range_m) == (0.26, 28, 0.7)
+    assert b.projectors[0].beam_count == 11 and b.projectors[0].wavelength_nm == 660
+    assert (b.camera.sensor.width_px, b.camera.sensor.height_px) == (1292, 964)
+    p = load("pixl_sparse")
+    assert p.camera.lens.f_number == 16 and p.camera.sensor.read_noise_e == 19
+    assert load("lunar_polar_day").terrain.surface.material == "lunar_lambert"
+
+
+# --------------------------------------------------------------------------- bad input
+BASE = """\
+name: t
+environment: {body: earth, sun: null}
+camera:
+  sensor: {width_px: 64, height_px: 48, pixel_pitch_x_um: 5, pixel_pitch_y_um: 5,
+           quantum_efficiency: qe_icx267, full_well_e: 1.0e4, read_noise_e: 10}
+  lens: {focal_length_mm: 4, f_number: 4}
+rig: {baseline_m: 0.2, pitch_deg: 30, slant_range_m: 1.0}
+projectors:
+  - name: laser
+    wavelength_nm: 660
+    power_w: POWER
+    beams: {layout: row, count: 5, inter_beam_angle_deg: 2}
+    waist_radius_x_mm: 1
+    waist_radius_y_mm: 1
+terrain: {surface: {albedo: 0.1}}
+"""
+
+BAD_CASES = {
+    "unknown_key": (BASE.replace("power_w: POWER", "power_w: 0.05\n    colour: red"),
+                    "projectors[0].colour", "unknown key"),
+    "missing_field": (BASE.replace("power_w: POWER", "power_w: 0.05").replace("    waist_radius_y_mm: 1\n", ""),
+                      "projectors[0].waist_radius_y_mm", "required"),
+    "wrong_type": (BASE.replace("power_w: POWER", "power_w: lots"), "projectors[0].power_w", "number"),
+    "negative_power": (BASE.replace("power_w: POWER", "power_w: -0.05"), "projectors[0].power_w",
+                       "greater than 0"),
+    "bad_spectrum": (BASE.replace("power_w: POWER", "power_w: 0.05").replace("qe_icx267", "qe_nonesuch"),
+                     "camera.sensor.quantum_efficiency", "unknown spectrum"),
+    "bad_yaml": (BASE.replace("power_w: POWER", "power_w: [0.05"), "line", "invalid YAML"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_CASES))
+def test_bad_scene_raises_config_error_naming_file_and_field(tmp_path, case):
+    text, field, problem = BAD_CASES[case]
+    path = tmp_path / f"{case}.yaml"
+    path.write_text(text)
+    with pytest.raises(ConfigError) as err:
+        load_scene(path)
+    msg = str(err.value)
+    assert str(path) in msg and field in msg and problem in msg
+
+
+@pytest.mark.parametrize("case", ["unknown_key", "missing_field", "wrong_type", "negative_power"])
+def test_cli_bad_scene_exits_2_without_traceback(tmp_path, case):
+    text, field, problem = BAD_CASES[case]
+    path = tmp_path / f"{case}.yaml"
+    path.write_text(text)
+    out_file = tmp_path / "out.json"
+    proc = subprocess.run([sys.executable, "-m", "slsim.cli", "design", str(path), "--json"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr + proc.stdout
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and str(path) in lines[0] and field in lines[0] and problem in lines[0]
+    assert proc.stdout == "" and not out_file.exists()
+
+
+def test_errors_name_the_file_that_set_the_value(tmp_path):
+    (tmp_path / "base.yaml").write_text(BASE.replace("power_w: POWER", "power_w: -1"))
+    (tmp_path / "child.yaml").write_text("extends: base.yaml\nname: child\n")
+    with pytest.raises(ConfigError) as err:
+        load_scene(tmp_path / "child.yaml")
+    assert "base.yaml: projectors[0].power_w" in str(err.value)
+
+
+def test_circular_extends_is_reported(tmp_path):
+    (tmp_path / "a.yaml").write_text("extends: b.yaml\n")
+    (tmp_path / "b.yaml").write_text("extends: a.yaml\n")
+    with pytest.raises(ConfigError, match="circular extends"):
+        load_scene(tmp_path / "a.yaml")
+
+
+def test_missing_scene_file(tmp_path):
+    with pytest.raises(ConfigError, match="no such scene file"):
+        load_scene(tmp_path / "nope.yaml")
