@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 from rich.console import Console
 from rich.table import Table
 
@@ -18,12 +20,17 @@ def _fmt(value, digits: int = 4) -> str:
     return str(value)
 
 
+def _console() -> Console:
+    # Pipes and CI logs get a fixed width wide enough for one line per row.
+    return Console(width=None if sys.stdout.isatty() else 112)
+
+
 def _verdict(ok) -> str:
     return "" if ok is None else ("[green]ok[/]" if ok else "[red]fails[/]")
 
 
 def design_table(d: Design, console: Console | None = None) -> None:
-    console = console or Console()
+    console = console or _console()
     t = Table(title=f"Design: {d.scene}", title_justify="left")
     for col in ("quantity", "value", "unit", "source", "check"):
         t.add_column(col)
@@ -62,7 +69,7 @@ def design_table(d: Design, console: Console | None = None) -> None:
 
 
 def budget_table(b: Budget, console: Console | None = None) -> None:
-    console = console or Console()
+    console = console or _console()
     t = Table(title=f"Budget: {b.scene} (centre dot pixel, {b.camera_range_m * 1e3:.4g} mm from the camera)",
               title_justify="left")
     for col in ("quantity", "value", "unit", "source"):
