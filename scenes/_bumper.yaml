@@ -67,3 +67,29 @@ hazard:
   # Swath the 11 dots span at 1.2 m (10 x 1.522 deg); seed 000 gives no w.
   swath_width_m: 0.30
   contrast_threshold: 2.0
+
+world:
+  seed: 1
+  terrain_mesh:
+    # Covers the camera's whole view at 1.2 m (corners reach 2.6 m ahead).
+    size_x_m: 3.6
+    size_y_m: 3.0
+    centre_y_m: 1.3
+    grid_spacing_m: 0.004
+    rms_height_m: 0.006
+    hurst: 0.8
+    craters: {density_per_m2: 0.4, min_diameter_m: 0.15, max_diameter_m: 0.8, sfd_exponent: 2.0}
+    # Roverscape pea gravel: ~9 mm pebbles, each its own shade.
+    gravel: {pebbles_per_m2: 5000, diameter_m: 0.009, height_m: 0.003, albedo_log_sigma: 0.3}
+  rocks:
+    - {rock_class: large_angular, position_m: [0.25, 0.75], size_m: 0.30, albedo: 0.18, yaw_deg: 20}
+    - {rock_class: ejecta_block, position_m: [-0.55, 1.1], size_m: 0.25, albedo: 0.30, yaw_deg: 65}
+    - {rock_class: small_angular, position_m: [0.7, 0.45], size_m: 0.12, albedo: 0.10}
+    - {rock_class: aggregate, position_m: [-0.2, 1.5], size_m: 0.35, albedo: 0.22}
+  rock_field: {density_per_m2: 0.6, min_size_m: 0.04, max_size_m: 0.2, sfd_exponent: 2.5}
+
+render:
+  quality: fast
+  sun_spp: 1
+  laser_spp: 256
+  window_px: 16

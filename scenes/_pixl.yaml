@@ -93,3 +93,14 @@ terrain:
   # 546 / 1273 W/m^2, to it); the camera views it 37 deg off its normal.
   slope_deg: 37.04
   slope_azimuth_deg: 90
+
+world:
+  seed: 3
+  target: {kind: abraded_basalt, size_m: 0.06, grid_spacing_m: 0.0002}
+
+render:
+  quality: fast
+  sun_spp: 4
+  laser_spp: 64
+  # Spots are ~26 px across (1/e^2): windows must hold their tails.
+  window_px: 48

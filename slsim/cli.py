@@ -105,6 +105,45 @@ def budget(scene: Path = SceneArg, as_json: bool = JsonOpt) -> None:
 
 
 @app.command()
+def render(
+    scene: Path = SceneArg,
+    out: Path = typer.Option(..., "-o", "--out", help="Output directory (created if needed).", show_default=False),
+    spp: Optional[int] = typer.Option(None, "--spp", min=1, help="Samples per pixel for every pass "
+                                      "(default: the scene's render section; laser passes need a power of 4)."),
+    seed: Optional[int] = typer.Option(None, "--seed", min=0, help="Random seed (default: the scene's)."),
+    quality: Optional[str] = typer.Option(None, "--quality", help="fast (direct light) or full (interreflections)."),
+) -> None:
+    """Render every light pass of a scene with Mitsuba 3 (spectral).
+
+    Writes OUT/passes.exr (one float32 channel per pass -- sun, sky,
+    laser_<projector>, leds -- in photo-electrons per second per pixel),
+    OUT/preview.png (tone-mapped; laser light in red) and OUT/scene.json
+    (resolved scene, package versions, variant, ray-cast dot positions).
+    """
+    if quality not in (None, "fast", "full"):
+        _fail(f"--quality: must be 'fast' or 'full' (got {quality!r})")
+    if spp is not None and not _is_power_of_4(spp):
+        _fail(f"--spp: laser passes use a low-discrepancy sampler whose sample count must be a power of 4 "
+              f"(got {spp})")
+    cfg = _load(scene)
+    from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+    from slsim.render.job import render_to_directory
+
+    with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(),
+                  transient=True) as bar:
+        task = bar.add_task("render", total=None)
+        record = render_to_directory(cfg, out, spp=spp, seed=seed, quality=quality,
+                                     progress=lambda name: bar.update(task, description=f"render: {name}"))
+    typer.echo(f"wrote {out / 'passes.exr'} ({', '.join(record['passes'])}), {out / 'preview.png'}, "
+               f"{out / 'scene.json'} [{record['variant']}]")
+
+
+def _is_power_of_4(n: int) -> bool:
+    return n > 0 and n & (n - 1) == 0 and (n.bit_length() - 1) % 2 == 0
+
+
+@app.command()
 def spectra(name: Optional[str] = typer.Argument(None, help="Curve to describe; omit to list all.")) -> None:
     """List the spectral curves scenes may name, or describe one."""
     from slsim.spectral import SpectrumError, available_curves, load_curve

@@ -261,6 +261,158 @@ class Terrain(Strict):
         return np.array([math.sin(t) * math.sin(a), math.sin(t) * math.cos(a), math.cos(t)])
 
 
+# --------------------------------------------------------------------------- world
+class Craters(Strict):
+    """Bowl craters with a power-law size-frequency distribution:
+    N(>D) per m^2 = density_per_m2 (D / min_diameter_m)^-sfd_exponent."""
+
+    density_per_m2: NonNegative = 0.0
+    min_diameter_m: Positive = 0.1
+    max_diameter_m: Positive = 1.0
+    sfd_exponent: Positive = 2.0
+    depth_to_diameter: Annotated[float, Field(gt=0, le=0.5)] = 0.15
+    rim_height_to_diameter: NonNegative = 0.03
+
+
+class Gravel(Strict):
+    """Pea-gravel granularity (seed 000 Sec VI): pebbles as small bumps
+    (occluders) each with its own albedo factor (variegation)."""
+
+    pebbles_per_m2: NonNegative = 0.0
+    diameter_m: Positive = 0.009
+    height_m: NonNegative = 0.003
+    #: Standard deviation of the log albedo factor of one pebble.
+    albedo_log_sigma: NonNegative = 0.25
+
+
+class TerrainMesh(Strict):
+    """Heightfield terrain: fractal (fBm) roughness plus craters and gravel.
+
+    The patch is ``size_x_m`` x ``size_y_m`` centred at (0, ``centre_y_m``)
+    in the rover frame, sampled every ``grid_spacing_m``. Roughness has a
+    power spectrum ~ k^-(2 hurst + 2) scaled to ``rms_height_m``.
+    """
+
+    size_x_m: Positive = 3.0
+    size_y_m: Positive = 3.0
+    centre_y_m: float = 1.0
+    grid_spacing_m: Annotated[float, Field(gt=0.0005)] = 0.01
+    rms_height_m: NonNegative = 0.005
+    hurst: Annotated[float, Field(gt=0, lt=1)] = 0.8
+    craters: Craters = Craters()
+    gravel: Gravel = Gravel()
+
+
+RockClass = Literal["large_angular", "ejecta_block", "small_angular", "aggregate"]
+
+
+class PlacedRock(Strict):
+    """One rock (seed 000 Fig. 10 classes) at a rover-frame ground position."""
+
+    rock_class: RockClass
+    position_m: tuple[float, float]
+    size_m: Positive
+    albedo: Annotated[float, Field(gt=0, le=1)] = 0.2
+    yaw_deg: float = 0.0
+    #: Fraction of the rock's height buried below the local ground.
+    burial: Annotated[float, Field(ge=0, lt=1)] = 0.2
+
+
+class RockField(Strict):
+    """Rocks placed at random with a power-law size-frequency law:
+    N(>D) per m^2 = density_per_m2 (D / min_size_m)^-sfd_exponent."""
+
+    density_per_m2: NonNegative = 0.0
+    min_size_m: Positive = 0.05
+    max_size_m: Positive = 0.4
+    sfd_exponent: Positive = 2.5
+    classes: list[RockClass] = ["large_angular", "ejecta_block", "small_angular", "aggregate"]
+    #: Albedo drawn uniformly in [min, max] (seed 000 Sec V: <10 % to 33 %).
+    albedo_range: tuple[Annotated[float, Field(gt=0, le=1)], Annotated[float, Field(gt=0, le=1)]] = (0.10, 0.33)
+
+
+class Hole(Strict):
+    """A negative obstacle: a steep-walled pit in the terrain."""
+
+    position_m: tuple[float, float]
+    diameter_m: Positive
+    depth_m: Positive
+
+
+class PixlTarget(Strict):
+    """Seed 001 targets, centred on the camera axis at the slant range.
+
+    ``plane``: flat uniform albedo. ``edge``: black/white halves
+    (Fig. 14), the boundary at ``edge_angle_deg`` to the image x axis.
+    ``step``: a ``step_height_m`` step (Fig. 15). ``abraded_basalt``: rough
+    rock with a flat abraded disc of ``abrasion_diameter_m``, a
+    ``dimple_depth_m`` dimple and a ``abrasion_depth_m`` drop at its edge
+    (Fig. 20-21). ``offset_m`` translates the target in its own plane
+    (for scans across an edge or a step).
+    """
+
+    kind: Literal["plane", "edge", "step", "abraded_basalt"] = "plane"
+    size_m: Positive = 0.06
+    grid_spacing_m: Annotated[float, Field(gt=0.00005)] = 0.0002
+    offset_m: tuple[float, float] = (0.0, 0.0)
+    dark_albedo: Annotated[float, Field(gt=0, le=1)] = 0.03
+    edge_angle_deg: float = 10.0
+    step_height_m: Positive = 0.93e-3
+    abrasion_diameter_m: Positive = 0.025
+    abrasion_depth_m: Positive = 2.0e-3
+    dimple_diameter_m: Positive = 0.005
+    dimple_depth_m: Positive = 2.4e-3
+    dimple_offset_m: tuple[float, float] = (0.006, 0.0)
+    rock_rms_height_m: NonNegative = 0.6e-3
+
+
+class World(Strict):
+    """What is built and rendered. One of ``terrain_mesh`` (rover scenes)
+    or ``target`` (PIXL) describes the ground; rocks and holes sit on it."""
+
+    seed: Annotated[int, Field(ge=0)] = 0
+    terrain_mesh: TerrainMesh | None = None
+    target: PixlTarget | None = None
+    rocks: list[PlacedRock] = []
+    rock_field: RockField = RockField()
+    holes: list[Hole] = []
+
+
+class Distortion(Strict):
+    """Brown-Conrady radial-tangential distortion (OpenCV convention) on
+    normalised image coordinates."""
+
+    k1: float = 0.0
+    k2: float = 0.0
+    k3: float = 0.0
+    p1: float = 0.0
+    p2: float = 0.0
+
+
+class Render(Strict):
+    """How passes are rendered.
+
+    ``quality: fast`` is direct light only (one Sun sample per pixel
+    sample); ``full`` adds interreflections (path tracing to
+    ``max_depth``). The laser passes are rendered in windows of
+    ``window_px`` around each dot's ray-cast position, with a
+    low-discrepancy sampler at ``laser_spp`` (a power of 4).
+    """
+
+    quality: Literal["fast", "full"] = "fast"
+    sun_spp: Annotated[int, Field(gt=0)] = 1
+    full_spp: Annotated[int, Field(gt=0)] = 64
+    max_depth: Annotated[int, Field(ge=2)] = 5
+    laser_spp: Annotated[int, Field(gt=0)] = 256
+    window_px: Annotated[int, Field(ge=4)] = 16
+    #: Render the laser passes over the whole frame instead of windows.
+    laser_full_frame: bool = False
+    thin_lens: bool = False
+    focus_distance_m: Positive | None = None
+    distortion: Distortion | None = None
+    seed: Annotated[int, Field(ge=0)] = 0
+
+
 # --------------------------------------------------------------------------- operations
 class Traverse(Strict):
     """Rover motion and timing (seed 000 Sec V-VI)."""
@@ -297,6 +449,8 @@ class Scene(Strict):
     hazard: Hazard | None = None
     #: Exposure of the laser frame; ``null`` = expose to full well.
     exposure_s: Positive | None = None
+    world: World = World()
+    render: Render = Render()
 
     @model_validator(mode="after")
     def _unique_projector_names(self) -> "Scene":

@@ -1,0 +1,178 @@
+"""slsim's Mitsuba plugins: the Lunar-Lambert BSDF and Gaussian laser beams.
+
+Both are Python plugins, traced into the LLVM/CUDA kernels. They are
+defined inside :func:`register` because their base classes exist only once
+a variant is set.
+
+``slsim_photometric`` (BSDF): seed 000 Eq. 4 with McEwen's L(alpha)
+(``model = lunar_lambert``) or L = 0 (``model = lambertian``), albedo from
+a spectral texture times an optional per-vertex ``vertex_albedo_scale``.
+
+``slsim_beams`` (emitter): N collimated Gaussian beams (seed 001 Sec II),
+a delta-direction emitter. For a shading point it returns the irradiance
+of the beam whose normalised transverse distance is smallest, normal to
+that beam: E = 2 P / (pi w_x w_y) exp(-2 (x^2/w_x^2 + y^2/w_y^2)), with
+w(z) = sqrt(w0^2 + (theta z)^2). The spectrum is flat (1 per nm): the
+laser line shape is folded into the pass's film response. The shadow ray
+runs back along the beam to the plane of the projector.
+"""
+
+from __future__ import annotations
+
+_registered = False
+
+
+def register() -> None:
+    global _registered
+    if _registered:
+        return
+    import drjit as dr
+    import mitsuba as mi
+
+    from slsim.photometry import MCEWEN_COEFFICIENTS
+
+    c1, c2, c3 = MCEWEN_COEFFICIENTS
+
+    class PhotometricBSDF(mi.BSDF):
+        def __init__(self, props):
+            mi.BSDF.__init__(self, props)
+            self.reflectance = props.get("reflectance")
+            self.lunar = props.get("model", "lambertian") == "lunar_lambert"
+            self.use_vertex_scale = bool(props.get("vertex_scale", False))
+            flags = mi.BSDFFlags.DiffuseReflection | mi.BSDFFlags.FrontSide
+            self.m_components = [flags]
+            self.m_flags = flags
+
+        def _albedo(self, si, active):
+            a = self.reflectance.eval(si, active)
+            if self.use_vertex_scale:
+                a = a * si.shape.eval_attribute_1("vertex_albedo_scale", si, active)
+            return a
+
+        def _factor(self, si, wo):
+            """R/R0 of seed 000 Eq. 4 divided by cos(i): the BRDF x pi."""
+            cos_i = mi.Frame3f.cos_theta(wo)
+            cos_e = mi.Frame3f.cos_theta(si.wi)
+            if not self.lunar:
+                return dr.select(cos_i > 0, 1.0, 0.0) * dr.select(cos_e > 0, 1.0, 0.0)
+            phase = dr.acos(dr.clip(dr.dot(si.wi, wo), -1.0, 1.0)) * (180.0 / dr.pi)
+            ll = 1.0 + c1 * phase + c2 * phase * phase + c3 * phase * phase * phase
+            value = (1.0 - ll) + 2.0 * ll / dr.maximum(cos_i + cos_e, 1e-6)
+            return dr.select((cos_i > 0) & (cos_e > 0), value, 0.0)
+
+        def eval(self, ctx, si, wo, active=True):
+            cos_i = dr.maximum(mi.Frame3f.cos_theta(wo), 0.0)
+            return self._albedo(si, active) * (self._factor(si, wo) * cos_i / dr.pi)
+
+        def pdf(self, ctx, si, wo, active=True):
+            cos_i = mi.Frame3f.cos_theta(wo)
+            return dr.select((cos_i > 0) & (mi.Frame3f.cos_theta(si.wi) > 0),
+                             mi.warp.square_to_cosine_hemisphere_pdf(wo), 0.0)
+
+        def eval_pdf(self, ctx, si, wo, active=True):
+            return self.eval(ctx, si, wo, active), self.pdf(ctx, si, wo, active)
+
+        def sample(self, ctx, si, sample1, sample2, active=True):
+            wo = mi.warp.square_to_cosine_hemisphere(sample2)
+            bs = mi.BSDFSample3f()
+            bs.wo = wo
+            bs.pdf = mi.warp.square_to_cosine_hemisphere_pdf(wo)
+            bs.eta = 1.0
+            bs.sampled_type = mi.UInt32(+mi.BSDFFlags.DiffuseReflection)
+            bs.sampled_component = mi.UInt32(0)
+            ok = active & (mi.Frame3f.cos_theta(si.wi) > 0) & (bs.pdf > 0)
+            # eval * cos / pdf with pdf = cos / pi -> albedo * factor
+            weight = self._albedo(si, ok) * self._factor(si, wo)
+            return bs, dr.select(ok, weight, 0.0)
+
+        def traverse(self, callback):
+            callback.put("reflectance", self.reflectance, mi.ParamFlags.Differentiable)
+
+        def to_string(self):
+            return f"PhotometricBSDF[lunar={self.lunar}]"
+
+    class GaussianBeams(mi.Emitter):
+        def __init__(self, props):
+            mi.Emitter.__init__(self, props)
+            self.m_flags = mi.EmitterFlags.DeltaDirection
+            self.count = int(props.get("count"))
+            parse = lambda key: [float(v) for v in str(props.get(key)).split(",")]  # noqa: E731
+            self.origins = mi.Point3f(*[mi.Float(parse("origins")[i::3]) for i in range(3)])
+            self.directions = mi.Vector3f(*[mi.Float(parse("directions")[i::3]) for i in range(3)])
+            self.axis_u = mi.Vector3f(*[mi.Float(parse("axis_u")[i::3]) for i in range(3)])
+            self.powers = mi.Float(parse("powers_w"))
+            self.waist_x = float(props.get("waist_x_m"))
+            self.waist_y = float(props.get("waist_y_m"))
+            self.divergence = float(props.get("divergence_rad"))
+
+        def _beam(self, k):
+            g = lambda v: mi.Vector3f(dr.gather(mi.Float, v.x, k), dr.gather(mi.Float, v.y, k),  # noqa: E731
+                                      dr.gather(mi.Float, v.z, k))
+            return g(self.origins), g(self.directions), g(self.axis_u), dr.gather(mi.Float, self.powers, k)
+
+        def sample_direction(self, it, sample, active=True):
+            best_r2 = mi.Float(dr.inf)
+            best_e = mi.Float(0.0)
+            best_t = mi.Float(0.0)
+            best_d = mi.Vector3f(0.0, 0.0, 1.0)
+            for k in range(self.count):
+                o, d, u, power = self._beam(mi.UInt32(k))
+                v = dr.cross(d, u)
+                rel = it.p - o
+                t = dr.dot(rel, d)
+                wx = dr.sqrt(self.waist_x**2 + (self.divergence * t) ** 2)
+                wy = dr.sqrt(self.waist_y**2 + (self.divergence * t) ** 2)
+                x, y = dr.dot(rel, u), dr.dot(rel, v)
+                r2 = (x / wx) ** 2 + (y / wy) ** 2
+                e = 2.0 * power / (dr.pi * wx * wy) * dr.exp(-2.0 * r2)
+                closer = (t > 0) & (r2 < best_r2)
+                best_r2 = dr.select(closer, r2, best_r2)
+                best_e = dr.select(closer, e, best_e)
+                best_t = dr.select(closer, t, best_t)
+                best_d = dr.select(closer, d, best_d)
+            ds = mi.DirectionSample3f()
+            ds.p = it.p - best_t * best_d
+            ds.n = best_d
+            ds.uv = mi.Point2f(0.0)
+            ds.time = it.time
+            ds.pdf = mi.Float(1.0)
+            ds.delta = mi.Bool(True)
+            ds.d = -best_d
+            ds.dist = best_t
+            ds.emitter = mi.EmitterPtr(self)
+            return ds, mi.Spectrum(dr.select(active & (best_t > 0), best_e, 0.0))
+
+        def pdf_direction(self, it, ds, active=True):
+            return mi.Float(0.0)
+
+        def eval_direction(self, it, ds, active=True):
+            return mi.Spectrum(0.0)
+
+        def eval(self, si, active=True):
+            return mi.Spectrum(0.0)
+
+        def sample_ray(self, time, sample1, sample2, sample3, active=True):
+            return mi.Ray3f(), mi.Spectrum(0.0)
+
+        def sample_wavelengths(self, si, sample, active=True):
+            return mi.Spectrum(0.0), mi.Spectrum(0.0)
+
+        def bbox(self):
+            return mi.ScalarBoundingBox3f()
+
+        def traverse(self, callback):
+            mi.Emitter.traverse(self, callback)  # sampling_weight
+            callback.put("origins", self.origins, mi.ParamFlags.NonDifferentiable)
+            callback.put("directions", self.directions, mi.ParamFlags.NonDifferentiable)
+            callback.put("axis_u", self.axis_u, mi.ParamFlags.NonDifferentiable)
+            callback.put("powers_w", self.powers, mi.ParamFlags.NonDifferentiable)
+
+        def parameters_changed(self, keys):
+            mi.Emitter.parameters_changed(self, keys)
+
+        def to_string(self):
+            return f"GaussianBeams[{self.count} beams]"
+
+    mi.register_bsdf("slsim_photometric", lambda props: PhotometricBSDF(props))
+    mi.register_emitter("slsim_beams", lambda props: GaussianBeams(props))
+    _registered = True

@@ -1,0 +1,347 @@
+"""One persistent Mitsuba scene per slsim scene, updated in place.
+
+Every light group (the Sun's direct beam, the diffuse sky, each projector,
+the LED bank) is an emitter in one Mitsuba scene. A pass turns one group on
+(``sampling_weight`` 1, the others 0), so images are linear in each source
+and any power or on/off combination is a weighted sum of passes. Each pass
+kind has its own sensor (same pose, its own film SRF): broadband for the
+Sun, sky and LEDs, the laser line for each projector.
+
+New poses update sensors and beams through ``mi.traverse`` -- no
+recompilation (a fresh ``load_dict`` recompiles every kernel).
+
+Mitsuba's camera frame has +X to the image left and +Y up; slsim's camera
+frame (``slsim.rig``) has x right, y down: the sensor's to_world is built
+from slsim's axes with x and y negated.
+
+Mitsuba's perspective camera measures radiance: it has no cos^4 falloff.
+slsim multiplies every pass by the natural vignetting cos^4(phi) of each
+pixel centre (phi the angle off the optical axis), so a pixel's rate is
+L p_x p_y A_a cos^4(phi) / f^2 -- the sum over a spot is then
+L A cos(e) A_a cos(phi) / r^2, the power the aperture really collects.
+
+Mitsuba's cameras have square pixels. A sensor with p_y != p_x (PIXL's
+8.6 x 8.3 um) is rendered on a square grid of pitch p_x with enough rows
+to cover the sensor, then box-resampled in y: each output row is the
+exact integral of the piecewise-constant render rows it covers.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from slsim.config.models import Projector, Scene
+from slsim.design import radiometry as rad
+from slsim.design.sources import etendue_m2_sr, solar_spectra, sun_direction
+from slsim.render.response import BROADBAND_NM, broadband_srf, laser_srf
+from slsim.rig import RigPose, beam_directions_projector, rig_pose
+from slsim.spectral import load_curve, resolve_curve
+from slsim.world import WorldModel
+
+SUN, SKY, LEDS = "sun", "sky", "leds"
+
+
+def _csv(values) -> str:
+    return ",".join(f"{v:.9g}" for v in np.ravel(values))
+
+
+def _irregular(wavelengths, values) -> dict:
+    return {"type": "irregular", "wavelengths": _csv(wavelengths), "values": _csv(values)}
+
+
+def projector_pass_name(projector: Projector) -> str:
+    return f"laser_{projector.name}"
+
+
+@dataclass(frozen=True)
+class BeamState:
+    """World-frame beams of one projector at the current pose."""
+
+    origins_m: np.ndarray
+    directions: np.ndarray
+    axis_u: np.ndarray
+    powers_w: np.ndarray
+
+
+def beam_powers_w(projector: Projector, seed: int = 0) -> np.ndarray:
+    """Per-beam power: equal shares of P eta_g eta_o, each beam scaled by a
+    factor in [1 - nonuniformity, 1] drawn once from ``seed`` and renormalised
+    so the brightest beam has factor 1 (seed 001: "varies up to 30 %
+    relative to the brightest beam"); total power is conserved."""
+    n = projector.beam_count
+    total = projector.power_w * projector.grating_efficiency * projector.optics_efficiency
+    if projector.beam_nonuniformity == 0 or n == 1:
+        return np.full(n, total / n)
+    rng = np.random.default_rng([seed, 7, n])
+    f = 1.0 - projector.beam_nonuniformity * rng.random(n)
+    f[int(np.argmax(f))] = 1.0
+    f[int(np.argmin(f))] = 1.0 - projector.beam_nonuniformity
+    return total * f / f.sum()
+
+
+def beam_state(projector: Projector, pose: RigPose, seed: int = 0) -> BeamState:
+    d = beam_directions_projector(projector) @ pose.camera_to_rover.T
+    # Transverse axis u: camera x projected perpendicular to each beam.
+    cam_x = pose.camera_to_rover[:, 0]
+    u = cam_x - (d @ cam_x)[:, None] * d
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    origins = np.repeat(pose.projector_position_m[None, :], len(d), axis=0)
+    return BeamState(origins, d, u, beam_powers_w(projector, seed))
+
+
+def sensor_to_world(pose: RigPose):
+    """4x4 Mitsuba to_world for the camera at ``pose``."""
+    import mitsuba as mi
+
+    m = np.eye(4)
+    m[:3, 0] = -pose.camera_to_rover[:, 0]
+    m[:3, 1] = -pose.camera_to_rover[:, 1]
+    m[:3, 2] = pose.camera_to_rover[:, 2]
+    m[:3, 3] = pose.camera_position_m
+    return mi.ScalarTransform4f(m.tolist())
+
+
+def cos4_falloff(scene: Scene) -> np.ndarray:
+    """cos^4 of each pixel centre's angle to the optical axis, (H, W) float32."""
+    s, f = scene.camera.sensor, scene.camera.lens.focal_length_mm * 1e-3
+    v, u = np.mgrid[0:s.height_px, 0:s.width_px] + 0.5
+    x = (u - s.width_px / 2) * s.pixel_pitch_x_um * 1e-6
+    y = (v - s.height_px / 2) * s.pixel_pitch_y_um * 1e-6
+    return ((f * f / (f * f + x * x + y * y)) ** 2).astype(np.float32)
+
+
+def _window_of(image: np.ndarray, x0: int, y0: int, size: int) -> np.ndarray:
+    """``image[y0:y0+size, x0:x0+size]``, zero-padded where it leaves the image."""
+    out = np.zeros((size, size), image.dtype)
+    h, w = image.shape
+    xa, ya, xb, yb = max(x0, 0), max(y0, 0), min(x0 + size, w), min(y0 + size, h)
+    if xb > xa and yb > ya:
+        out[ya - y0:yb - y0, xa - x0:xb - x0] = image[ya:yb, xa:xb]
+    return out
+
+
+class RenderScene:
+    """A built Mitsuba scene for one slsim scene and world (see module doc)."""
+
+    def __init__(self, scene: Scene, world: WorldModel):
+        from slsim.render.plugins import register
+        from slsim.render.variant import ensure_variant
+
+        self.variant = ensure_variant()
+        register()
+        import mitsuba as mi
+
+        self.cfg = scene
+        s, lens = scene.camera.sensor, scene.camera.lens
+        self.width, self.height = s.width_px, s.height_px
+        self.etendue = etendue_m2_sr(scene)
+        self.falloff = cos4_falloff(scene)
+        self.window = scene.render.window_px
+        #: Laser passes render in windows around the dots, unless asked for
+        #: full frames or the window would not fit in the image.
+        self.laser_windows = (not scene.render.laser_full_frame
+                              and self.window < min(s.width_px, s.height_px) - 2)
+        #: p_y / p_x, and the rows of the square-pixel render grid.
+        self.row_scale = s.pixel_pitch_y_um / s.pixel_pitch_x_um
+        self.render_height = s.height_px if self.row_scale == 1 else int(math.ceil(s.height_px * self.row_scale)) + 2
+        self.window_rows = self.window if self.row_scale == 1 else int(math.ceil(self.window * self.row_scale)) + 2
+        self.fov_x_deg = math.degrees(2 * math.atan(s.width_px * s.pixel_pitch_x_um * 1e-6 / (2 * lens.focal_length_mm * 1e-3)))
+        self.pose = rig_pose(scene.rig)
+        self.projectors = {projector_pass_name(p): p for p in scene.projectors}
+        d: dict = {"type": "scene"}
+        #: Light group -> id of the sensor whose SRF carries its spectrum.
+        self.group_sensor: dict[str, str] = {}
+        self.groups: list[str] = []
+        r = scene.render
+        spectra = solar_spectra(scene)
+        if spectra is not None:
+            sdir = sun_direction(scene)
+            d[SUN] = {"type": "directional", "direction": (-sdir).tolist(),
+                      "irradiance": {"type": "uniform", "value": 1.0}}
+            self._add_sensor(d, SUN, broadband_srf(scene, spectra.direct_normal(BROADBAND_NM)),
+                             True, r.sun_spp, "independent")
+            if spectra.diffuse_horizontal is not None:
+                # Isotropic sky: L = E_dh / pi.
+                d[SKY] = {"type": "constant", "radiance": {"type": "uniform", "value": 1.0}}
+                self._add_sensor(d, SKY, broadband_srf(scene, spectra.diffuse_horizontal(BROADBAND_NM) / math.pi),
+                                 True, r.sun_spp, "independent")
+        for name, proj in self.projectors.items():
+            d[name] = self._beams_dict(proj)
+            # Projectors with the same line share a sensor.
+            self._add_sensor(d, name, laser_srf(scene, proj), not self.laser_windows, r.laser_spp, "ldsampler",
+                             key=f"sensor_line_{proj.wavelength_nm:g}nm_{proj.line_width_nm:g}nm".replace(".", "p"))
+        if scene.leds is not None:
+            d[LEDS], led_spectrum = self._leds_dict()
+            self._add_sensor(d, LEDS, broadband_srf(scene, led_spectrum), True, r.sun_spp, "independent")
+        for body in world.bodies:
+            d[body.name] = self._mesh(body)
+        self.scene = mi.load_dict(d)
+        self.params = mi.traverse(self.scene)
+        self._sensors = {sen.id(): sen for sen in self.scene.sensors()}
+        self.integrators = {
+            "direct": mi.load_dict({"type": "direct", "emitter_samples": 1, "bsdf_samples": 0}),
+            "path": mi.load_dict({"type": "path", "max_depth": scene.render.max_depth}),
+        }
+        self._active: str | None = None
+
+    # ------------------------------------------------------------------ building
+    def _add_sensor(self, d: dict, group: str, srf, full: bool, spp: int, sampler: str,
+                    key: str | None = None) -> None:
+        key = key or f"sensor_{group}"
+        if key not in d:
+            d[key] = self._sensor_dict(*srf, full=full, spp=spp, sampler=sampler)
+        self.group_sensor[group] = key
+        self.groups.append(group)
+
+    def _sensor_dict(self, wavelengths, srf, full: bool, spp: int, sampler: str) -> dict:
+        film = {"type": "specfilm", "width": self.width, "height": self.render_height,
+                "component_format": "float32", "rfilter": {"type": "box"},
+                "band": _irregular(wavelengths, srf)}
+        if not full:
+            film["crop_width"], film["crop_height"] = self.window, self.window_rows
+            film["crop_offset_x"] = film["crop_offset_y"] = 0
+        cfg = self.cfg
+        kind = "thinlens" if cfg.render.thin_lens else "perspective"
+        sensor = {"type": kind, "fov": self.fov_x_deg, "fov_axis": "x",
+                  "near_clip": 1e-4, "far_clip": 1e4,
+                  "to_world": sensor_to_world(self.pose),
+                  "sampler": {"type": sampler, "sample_count": spp}, "film": film}
+        if kind == "thinlens":
+            lens = cfg.camera.lens
+            sensor["aperture_radius"] = lens.focal_length_mm * 1e-3 / (2 * lens.f_number)
+            sensor["focus_distance"] = cfg.render.focus_distance_m or cfg.rig.slant_range_m
+        return sensor
+
+    def _beams_dict(self, proj: Projector) -> dict:
+        st = beam_state(proj, self.pose, self.cfg.world.seed)
+        return {"type": "slsim_beams", "count": proj.beam_count, "origins": _csv(st.origins_m),
+                "directions": _csv(st.directions), "axis_u": _csv(st.axis_u), "powers_w": _csv(st.powers_w),
+                "waist_x_m": proj.waist_radius_x_mm * 1e-3, "waist_y_m": proj.waist_radius_y_mm * 1e-3,
+                "divergence_rad": proj.divergence_mrad * 1e-3}
+
+    def _leds_dict(self) -> tuple[dict, np.ndarray]:
+        """The LED bank as one spot light between camera and target, and its
+        spectrum normalised to 1 over wavelength (folded into the SRF)."""
+        import mitsuba as mi
+
+        leds = self.cfg.leds
+        rel = load_curve(leds.spectrum)(BROADBAND_NM)
+        spectrum = rel / rad.integrate(rel, BROADBAND_NM)
+        axis = self.pose.camera_to_rover[:, 2]
+        target = self.pose.camera_position_m + self.cfg.rig.slant_range_m * axis
+        origin = target - leds.distance_m * axis
+        up = self.pose.camera_to_rover[:, 1]
+        return {"type": "spot",
+                "intensity": {"type": "uniform", "value": leds.count * leds.radiant_intensity_w_per_sr},
+                "cutoff_angle": leds.beam_angle_deg / 2, "beam_width": leds.beam_angle_deg / 2 * 0.95,
+                "to_world": mi.ScalarTransform4f().look_at(origin=origin.tolist(), target=target.tolist(),
+                                                           up=up.tolist())}, spectrum
+
+    def _mesh(self, body):
+        import mitsuba as mi
+
+        m = body.mesh
+        mesh = mi.Mesh(body.name, len(m.vertices), len(m.faces), has_vertex_normals=False,
+                       has_vertex_texcoords=False)
+        params = mi.traverse(mesh)
+        params["vertex_positions"] = mi.Float(np.asarray(m.vertices, np.float32).ravel())
+        params["faces"] = mi.UInt32(np.asarray(m.faces, np.uint32).ravel())
+        params.update()
+        albedo = body.albedo
+        refl = ({"type": "uniform", "value": float(albedo)} if isinstance(albedo, (int, float)) else
+                _irregular(resolve_curve(albedo).wavelengths_nm, resolve_curve(albedo).values))
+        bsdf = {"type": "slsim_photometric", "model": body.material, "reflectance": refl}
+        if body.albedo_scale is not None:
+            mesh.add_attribute("vertex_albedo_scale", 1, np.asarray(body.albedo_scale, np.float32).tolist())
+            bsdf["vertex_scale"] = True
+        mesh.set_bsdf(mi.load_dict(bsdf))
+        return mesh
+
+    # ------------------------------------------------------------------ updating
+    def set_pose(self, pose: RigPose) -> None:
+        """Move the rig (camera, projectors, LEDs follow) without recompiling."""
+        import mitsuba as mi
+
+        self.pose = pose
+        tw = sensor_to_world(pose)
+        for sid in self._sensors:
+            self.params[f"{sid}.to_world"] = tw
+        for name, proj in self.projectors.items():
+            st = beam_state(proj, pose, self.cfg.world.seed)
+            self.params[f"{name}.origins"] = mi.Point3f(*[mi.Float(st.origins_m[:, i]) for i in range(3)])
+            self.params[f"{name}.directions"] = mi.Vector3f(*[mi.Float(st.directions[:, i]) for i in range(3)])
+            self.params[f"{name}.axis_u"] = mi.Vector3f(*[mi.Float(st.axis_u[:, i]) for i in range(3)])
+        self.params.update()
+
+    def _activate(self, group: str) -> None:
+        if self._active == group:
+            return
+        for g in self.groups:
+            self.params[f"{g}.sampling_weight"] = 1.0 if g == group else 0.0
+        self.params.update()
+        self._active = group
+
+    # ------------------------------------------------------------------ rendering
+    def render_group(self, group: str, spp: int | None = None, seed: int = 0, quality: str | None = None,
+                     window_centre_px: tuple[float, float] | None = None) -> np.ndarray:
+        """Render one light group; returns e-/s per pixel, float32 (H, W) or
+        (window, window) when ``window_centre_px`` is given (laser passes)."""
+        import mitsuba as mi
+
+        if group not in self.groups:
+            raise KeyError(f"no light group {group!r}; this scene has {', '.join(self.groups)}")
+        self._activate(group)
+        is_laser = group in self.projectors
+        sensor_id = self.group_sensor[group]
+        sensor = self._sensors[sensor_id]
+        quality = quality or self.cfg.render.quality
+        integrator = self.integrators["path" if quality == "full" else "direct"]
+        windowed = is_laser and self.laser_windows
+        out_y0, out_rows, render_y0 = 0, self.height, 0
+        if windowed:
+            if window_centre_px is None:
+                raise ValueError("laser passes render in windows: give window_centre_px")
+            x0, out_y0 = self.window_origin(window_centre_px)
+            out_rows = self.window
+            render_y0 = int(math.floor(self._render_row(out_y0)))
+            self._shift_window(sensor_id, x0, render_y0)
+        if spp is None:
+            spp = (self.cfg.render.laser_spp if is_laser else
+                   self.cfg.render.full_spp if quality == "full" else self.cfg.render.sun_spp)
+        img = np.array(mi.render(self.scene, sensor=sensor, integrator=integrator, spp=spp, seed=seed),
+                       dtype=np.float32)[..., 0] * np.float32(self.etendue)
+        out = self._to_output_rows(img, render_y0, out_y0, out_rows)
+        if windowed:
+            return out * _window_of(self.falloff, x0, out_y0, self.window)
+        return out * self.falloff
+
+    def _render_row(self, out_row):
+        """Render-grid row coordinate of an output-grid row boundary."""
+        return (np.asarray(out_row, float) - self.height / 2) * self.row_scale + self.render_height / 2
+
+    def _to_output_rows(self, tile: np.ndarray, render_y0: int, out_y0: int, out_rows: int) -> np.ndarray:
+        """Box-resample render rows onto output rows of pitch p_y (identity
+        for square pixels)."""
+        if self.row_scale == 1:
+            return tile
+        edges = self._render_row(np.arange(out_y0, out_y0 + out_rows + 1)) - render_y0
+        cum = np.concatenate([np.zeros((1, tile.shape[1])), np.cumsum(tile, axis=0, dtype=np.float64)])
+        knots = np.arange(cum.shape[0])
+        c = np.stack([np.interp(edges, knots, cum[:, j]) for j in range(tile.shape[1])], axis=1)
+        return (np.diff(c, axis=0) / self.row_scale).astype(np.float32)
+
+    def window_origin(self, centre_px: tuple[float, float]) -> tuple[int, int]:
+        """Top-left pixel of the window centred (to the nearest pixel) on ``centre_px``."""
+        half = self.window // 2
+        return int(math.floor(centre_px[0])) - half, int(math.floor(centre_px[1])) - half
+
+    def _shift_window(self, sensor_id: str, x0: int, render_y0: int) -> None:
+        # The film crop stays at the top-left corner (fixed size, no
+        # recompilation); shifting the principal point brings the window's
+        # scene content there. Offsets are fractions of the film size.
+        self.params[f"{sensor_id}.principal_point_offset_x"] = x0 / self.width
+        self.params[f"{sensor_id}.principal_point_offset_y"] = render_y0 / self.render_height
+        self.params.update()

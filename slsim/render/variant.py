@@ -1,0 +1,102 @@
+"""Choose the Mitsuba variant once per process."""
+
+from __future__ import annotations
+
+import glob
+import os
+import subprocess
+import sys
+import warnings
+
+PREFERENCE = ("cuda_ad_spectral", "llvm_ad_spectral", "scalar_spectral")
+_chosen: str | None = None
+
+
+class RendererWarning(UserWarning):
+    """The renderer fell back to a slower variant."""
+
+
+def _find_libllvm() -> str | None:
+    """libLLVM 19 as installed by Debian's ``libllvm19`` package."""
+    for pattern in ("/usr/lib/*/libLLVM.so.19*", "/usr/lib/llvm-19/lib/libLLVM*.so*", "/usr/lib/*/libLLVM-19.so*"):
+        hits = sorted(glob.glob(pattern))
+        if hits:
+            return hits[0]
+    return None
+
+
+def _probe(variant: str) -> bool:
+    """Render one pixel in a child process: a broken libLLVM aborts the
+    process ("LLVM ERROR: Cannot select"), which must not take us down.
+    The verdict is cached per Mitsuba version and libLLVM path."""
+    import hashlib
+    from pathlib import Path
+
+    import mitsuba as mi
+
+    key = hashlib.sha1(f"{mi.__version__}|{variant}|{os.environ.get('DRJIT_LIBLLVM_PATH')}".encode()).hexdigest()
+    cache = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "slsim" / f"probe-{key[:16]}"
+    if cache.exists():
+        return cache.read_text() == "ok"
+    ok = _probe_uncached(variant)
+    try:
+        cache.parent.mkdir(parents=True, exist_ok=True)
+        cache.write_text("ok" if ok else "fail")
+    except OSError:
+        pass
+    return ok
+
+
+def _probe_uncached(variant: str) -> bool:
+    code = ("import mitsuba as mi; mi.set_variant(%r); "
+            "s = mi.load_dict({'type': 'scene', 'integrator': {'type': 'direct'}, "
+            "'sensor': {'type': 'perspective', "
+            "'film': {'type': 'specfilm', 'width': 1, 'height': 1, "
+            "'band': {'type': 'irregular', 'wavelengths': '400,700', 'values': '1,1'}}}}); "
+            "mi.render(s, spp=1)" % variant)
+    try:
+        return subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=120,
+                              env=os.environ.copy()).returncode == 0
+    except (OSError, subprocess.TimeoutExpired):
+        return False
+
+
+def ensure_variant(prefer: str | None = None) -> str:
+    """Set and return the Mitsuba variant (idempotent within a process).
+
+    ``prefer`` (or the ``SLSIM_VARIANT`` environment variable) forces one.
+    """
+    global _chosen
+    import mitsuba as mi
+
+    if _chosen is not None:
+        return _chosen
+    if "DRJIT_LIBLLVM_PATH" not in os.environ:
+        lib = _find_libllvm()
+        if lib:
+            os.environ["DRJIT_LIBLLVM_PATH"] = lib
+    forced = prefer or os.environ.get("SLSIM_VARIANT")
+    candidates = [forced] if forced else list(PREFERENCE)
+    available = set(mi.variants())
+    for v in candidates:
+        if v not in available:
+            continue
+        if v.startswith("cuda") and not _has_cuda():
+            continue
+        if v.startswith("llvm") and not (forced or _probe(v)):
+            continue
+        try:
+            mi.set_variant(v)
+        except Exception:  # e.g. a CUDA driver the wheel cannot use
+            continue
+        _chosen = v
+        if v.startswith("scalar") and not forced:
+            warnings.warn("libLLVM 19 is missing or broken: rendering with scalar_spectral, about 4x slower "
+                          "and single-threaded for Python plugins (install libllvm19)", RendererWarning,
+                          stacklevel=2)
+        return v
+    raise RuntimeError(f"no usable Mitsuba variant among {candidates}")
+
+
+def _has_cuda() -> bool:
+    return any(os.path.exists(p) for p in ("/dev/nvidia0", "/dev/nvidiactl"))
