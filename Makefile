@@ -36,6 +36,8 @@ demo: setup
 	$(VENV)/bin/slsim design scenes/bumper_day_1p2m.yaml
 	$(VENV)/bin/slsim budget scenes/pixl_sparse.yaml
 	$(VENV)/bin/slsim budget scenes/lunar_polar_day.yaml
+	$(VENV)/bin/slsim render scenes/lunar_polar_day.yaml -o out/lunar_polar_day
+	@echo "preview: out/lunar_polar_day/preview.png (passes: out/lunar_polar_day/passes.exr)"
 
 test: setup
 	$(PY) -m pytest -q

@@ -92,4 +92,4 @@ render:
   quality: fast
   sun_spp: 1
   laser_spp: 256
-  window_px: 16
+  window_px: 12

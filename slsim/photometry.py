@@ -18,10 +18,14 @@ MCEWEN_COEFFICIENTS = (-0.019, 2.42e-4, -1.46e-6)
 
 
 def mcewen_limb_darkening(phase_deg):
-    """McEwen's lunar L(alpha) for the Lunar-Lambert law (phase in degrees)."""
+    """McEwen's lunar L(alpha) for the Lunar-Lambert law (phase in degrees).
+
+    The cubic is a fit over the lunar phase range; it leaves [0, 1] beyond
+    about 110 deg, so L is clamped to [0, 1] (L = 0: Lambert).
+    """
     a = np.asarray(phase_deg, dtype=float)
     c1, c2, c3 = MCEWEN_COEFFICIENTS
-    return 1.0 + c1 * a + c2 * a**2 + c3 * a**3
+    return np.clip(1.0 + c1 * a + c2 * a**2 + c3 * a**3, 0.0, 1.0)
 
 
 def lambert_factor(incidence_deg):

@@ -12,8 +12,12 @@ def test_mcewen_polynomial_values():
     # 1 - 0.019*30 + 2.42e-4*900 - 1.46e-6*27000
     assert mcewen_limb_darkening(30.0) == pytest.approx(0.60838, abs=1e-5)
     # Monotone decrease over the lunar phase range the fit covers.
-    a = np.linspace(0, 120, 121)
+    a = np.linspace(0, 100, 101)
     assert np.all(np.diff(mcewen_limb_darkening(a)) < 0)
+    # Clamped to [0, 1] where the cubic leaves its fitted range.
+    wide = mcewen_limb_darkening(np.linspace(0, 180, 181))
+    assert wide.min() >= 0.0 and wide.max() <= 1.0
+    assert lunar_lambert_factor(60.0, 60.0, 150.0) >= 0.0
 
 
 def test_lunar_lambert_limits():

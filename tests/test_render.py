@@ -180,14 +180,12 @@ def test_same_seed_same_bytes_and_noise_below_shot_noise(night_dots):
     """Same seed -> identical bytes. Across seeds, the MC noise in dot-core
     pixels stays below 0.3 x the photon shot noise at the nominal exposure
     (full well in the brightest pixel), at the scene's 256 spp (ldsampler)."""
-    from slsim.render.passes import render_laser_windows
+    from slsim.render.passes import render_passes
 
     scene, rs, passes = night_dots
-    dots = passes.dots["laser_laser"]
-    gi = rs.groups.index("laser_laser")
-    again = render_laser_windows(rs, "laser_laser", dots, None, 3, gi)
-    assert again.tobytes() == passes.images["laser_laser"].tobytes()
-    stack = np.stack([render_laser_windows(rs, "laser_laser", dots, None, s, gi) for s in range(8)])
+    again = render_passes(rs, seed=3)
+    assert again.images["laser_laser"].tobytes() == passes.images["laser_laser"].tobytes()
+    stack = np.stack([render_passes(rs, seed=s).images["laser_laser"] for s in range(8)])
     mean, std = stack.mean(0), stack.std(0, ddof=1)
     exposure = scene.camera.sensor.full_well_e / mean.max()
     core = mean > 0.5 * mean.max()
@@ -214,7 +212,7 @@ def test_cast_shadow_falls_where_geometry_says():
 
     rs = RenderScene(scene, world)
     img = rs.render_group("sun", spp=4, seed=0)
-    rock = world.bodies[1].mesh
+    rock = next(b.mesh for b in world.bodies if b.name.startswith("rock"))
     sun = np.array([math.cos(math.radians(15)) * math.sin(math.radians(120)),
                     math.cos(math.radians(15)) * math.cos(math.radians(120)), math.sin(math.radians(15))])
     v = np.asarray(rock.vertices)
@@ -281,3 +279,43 @@ def test_pixl_grid_centroids_and_energy_on_the_calibration_plane():
         cos_e, cos_phi = to_cam @ n / r, -to_cam @ rs.pose.camera_to_rover[:, 2] / r
         expected = powers[k] * 0.25 / math.pi * a_a * cos_e * cos_phi / r**2 * rad.integrate(srf, wl)
         assert tile.sum() == pytest.approx(expected, rel=0.03)
+
+
+def test_distortion_round_trip_and_dots_follow_it():
+    """Brown-Conrady: undistort(distort(x)) = x; a distorted laser pass puts
+    each dot's centroid where the distorted ray-cast position says."""
+    from slsim.render.distortion import distort_pixels, undistort_pixels
+
+    _variant_ok()
+    scene = _scene("bumper_night_1p2m", **{"render.distortion": {"k1": -0.25, "k2": 0.05, "p1": 1e-3,
+                                                                 "p2": -5e-4}})
+    uv = np.array([[10.0, 20.0], [646.0, 482.0], [1200.0, 900.0]])
+    np.testing.assert_allclose(undistort_pixels(distort_pixels(uv, scene), scene), uv, atol=1e-4)
+    from slsim.render.passes import render_passes
+
+    rs = _build(scene)
+    passes = render_passes(rs, seed=1)
+    dots = passes.dots["laser_laser"]
+    img = passes.images["laser_laser"]
+    for k in np.flatnonzero(dots.visible):
+        u, v = dots.pixel_uv[k]
+        x0, y0 = int(u) - 8, int(v) - 8
+        tile = img[y0:y0 + 16, x0:x0 + 16]
+        yy, xx = np.mgrid[0:16, 0:16] + 0.5
+        cu, cv = (tile * xx).sum() / tile.sum() + x0, (tile * yy).sum() / tile.sum() + y0
+        assert math.hypot(cu - u, cv - v) < 0.3
+
+
+def test_thin_lens_in_focus_matches_pinhole_dot_energy():
+    _variant_ok()
+    from slsim.render.passes import render_passes
+
+    # Thin-lens laser passes render full frames: keep the image small.
+    small = {"camera.sensor.width_px": 323, "camera.sensor.height_px": 241,
+             "camera.lens.focal_length_mm": 3.5 / 4, "render.laser_spp": 64}
+    pin = render_passes(_build(_scene("bumper_night_1p2m", **small, **{"render.laser_full_frame": True})), seed=2)
+    thin = render_passes(_build(_scene("bumper_night_1p2m", **small, **{"render.thin_lens": True})), seed=2)
+    a, b = pin.images["laser_laser"], thin.images["laser_laser"]
+    # F/5.6 at 3.5 mm focused at the slant range: the aperture changes where
+    # light lands by a fraction of a pixel, not how much arrives.
+    assert b.sum() == pytest.approx(a.sum(), rel=0.01)

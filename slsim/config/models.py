@@ -394,16 +394,20 @@ class Render(Strict):
 
     ``quality: fast`` is direct light only (one Sun sample per pixel
     sample); ``full`` adds interreflections (path tracing to
-    ``max_depth``). The laser passes are rendered in windows of
-    ``window_px`` around each dot's ray-cast position, with a
-    low-discrepancy sampler at ``laser_spp`` (a power of 4).
+    ``max_depth``). Ambient passes (Sun, sky, LEDs) are rendered over the
+    frame at ``sun_spp`` (``full_spp`` for ``full``). Around each dot's
+    ray-cast position a ``window_px`` window of every pass is rendered with
+    a low-discrepancy sampler -- laser passes at ``laser_spp``, ambient
+    passes at ``window_spp`` (powers of 4) -- so dot pixels meet the noise
+    bar however few samples the rest of the frame gets.
     """
 
     quality: Literal["fast", "full"] = "fast"
     sun_spp: Annotated[int, Field(gt=0)] = 1
-    full_spp: Annotated[int, Field(gt=0)] = 64
+    full_spp: Annotated[int, Field(gt=0)] = 1
     max_depth: Annotated[int, Field(ge=2)] = 5
     laser_spp: Annotated[int, Field(gt=0)] = 256
+    window_spp: Annotated[int, Field(gt=0)] = 64
     window_px: Annotated[int, Field(ge=4)] = 16
     #: Render the laser passes over the whole frame instead of windows.
     laser_full_frame: bool = False

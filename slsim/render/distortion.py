@@ -33,7 +33,7 @@ def distort_pixels(uv: np.ndarray, scene: Scene) -> np.ndarray:
     return np.column_stack([xd * fx + cx, yd * fy + cy])
 
 
-def undistort_pixels(uv: np.ndarray, scene: Scene, iterations: int = 20) -> np.ndarray:
+def undistort_pixels(uv: np.ndarray, scene: Scene, iterations: int = 60) -> np.ndarray:
     """Distorted pixel positions -> pinhole positions (fixed-point iteration)."""
     fx, fy, cx, cy = _norm(scene)
     xd, yd = (uv[..., 0] - cx) / fx, (uv[..., 1] - cy) / fy

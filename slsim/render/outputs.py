@@ -88,5 +88,5 @@ def _default(obj):
 
 
 def dots_record(passes: Passes) -> dict:
-    return {name: {"pixel_uv": d.pixel_uv, "visible": d.visible, "hit": d.hit, "range_m": d.range_m,
+    return {name: {"pixel_uv": d.pixel_uv, "pinhole_uv": d.pinhole_uv, "visible": d.visible, "hit": d.hit, "range_m": d.range_m,
                    "hit_m": d.hit_m} for name, d in passes.dots.items()}

@@ -33,17 +33,23 @@ def _pass_seed(seed: int, group_index: int, window_index: int = 0) -> int:
     return (seed * 1_000_003 + group_index * 10_007 + window_index) % (2**31 - 1)
 
 
-def render_laser_windows(rs: RenderScene, group: str, dots: DotTruth, spp: int | None, seed: int,
-                         group_index: int, quality: str | None = None) -> np.ndarray:
-    """Laser pass assembled from windows centred on the ray-cast dots."""
-    frame = np.zeros((rs.height, rs.width), np.float32)
+def window_centres(rs: RenderScene, dots: dict[str, DotTruth]) -> np.ndarray:
+    """Pinhole pixel positions of every dot of every projector that meets
+    the scene near or inside the image, (M, 2) (passes are rendered with a
+    pinhole, then distorted)."""
     w = rs.window
-    for k in np.flatnonzero(dots.hit):
-        u, v = dots.pixel_uv[k]
-        if not (-w < u < rs.width + w and -w < v < rs.height + w):
-            continue
+    centres = [d.pinhole_uv[k] for d in dots.values() for k in np.flatnonzero(d.hit)
+               if -w < d.pinhole_uv[k, 0] < rs.width + w and -w < d.pinhole_uv[k, 1] < rs.height + w]
+    return np.array(centres).reshape(-1, 2)
+
+
+def paste_windows(rs: RenderScene, frame: np.ndarray, group: str, centres: np.ndarray, spp: int | None,
+                  seed: int, group_index: int, quality: str | None = None) -> np.ndarray:
+    """Render ``group`` in a window at each centre and paste it over ``frame``."""
+    w = rs.window
+    for k, (u, v) in enumerate(centres):
         x0, y0 = rs.window_origin((u, v))
-        tile = rs.render_group(group, spp=spp, seed=_pass_seed(seed, group_index, int(k) + 1), quality=quality,
+        tile = rs.render_group(group, spp=spp, seed=_pass_seed(seed, group_index, k + 1), quality=quality,
                                window_centre_px=(u, v))
         xa, ya = max(x0, 0), max(y0, 0)
         xb, yb = min(x0 + w, rs.width), min(y0 + w, rs.height)
@@ -56,26 +62,27 @@ def render_passes(rs: RenderScene, spp: int | None = None, seed: int | None = No
                   quality: str | None = None, progress=None) -> Passes:
     """Every light group of ``rs`` at its current pose.
 
-    ``spp`` overrides the per-pass sample counts of the scene's ``render``
-    section (for the laser passes it must suit the ``ldsampler``: a power
-    of 4). ``progress`` is an optional callable(name) called per pass.
+    Each group is rendered over the full frame (ambient light; lasers only
+    with ``render.laser_full_frame``) and in a window around every ray-cast
+    dot, pasted over the frame. ``spp`` overrides every sample count of the
+    scene's ``render`` section (a power of 4, for the windows' ldsampler).
+    ``progress`` is an optional callable(name) called per pass.
     """
     from slsim.render.distortion import apply_distortion
 
     seed = rs.cfg.render.seed if seed is None else seed
     out = Passes({})
+    for name, proj in rs.projectors.items():
+        out.dots[name] = cast_dots(rs, proj)
+    centres = window_centres(rs, out.dots) if rs.laser_windows else np.zeros((0, 2))
     for gi, group in enumerate(rs.groups):
         if progress:
             progress(group)
-        if group in rs.projectors:
-            dots = cast_dots(rs, rs.projectors[group])
-            out.dots[group] = dots
-            if not rs.laser_windows:
-                img = rs.render_group(group, spp=spp, seed=_pass_seed(seed, gi), quality=quality)
-            else:
-                img = render_laser_windows(rs, group, dots, spp, seed, gi, quality)
-        else:
+        if rs.frame_sensor[group] is not None:
             img = rs.render_group(group, spp=spp, seed=_pass_seed(seed, gi), quality=quality)
+        else:
+            img = np.zeros((rs.height, rs.width), np.float32)
+        img = paste_windows(rs, img, group, centres, spp, seed, gi, quality)
         if rs.cfg.render.distortion is not None:
             img = apply_distortion(img, rs.cfg)
         out.images[group] = img

@@ -56,7 +56,7 @@ def register() -> None:
             if not self.lunar:
                 return dr.select(cos_i > 0, 1.0, 0.0) * dr.select(cos_e > 0, 1.0, 0.0)
             phase = dr.acos(dr.clip(dr.dot(si.wi, wo), -1.0, 1.0)) * (180.0 / dr.pi)
-            ll = 1.0 + c1 * phase + c2 * phase * phase + c3 * phase * phase * phase
+            ll = dr.clip(1.0 + c1 * phase + c2 * phase * phase + c3 * phase * phase * phase, 0.0, 1.0)
             value = (1.0 - ll) + 2.0 * ll / dr.maximum(cos_i + cos_e, 1e-6)
             return dr.select((cos_i > 0) & (cos_e > 0), value, 0.0)
 

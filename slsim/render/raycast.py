@@ -24,7 +24,8 @@ class DotTruth:
     hit_m: np.ndarray        # (N, 3) rover-frame hit points (NaN if no hit)
     hit: np.ndarray          # (N,) bool: the beam meets the scene
     range_m: np.ndarray      # (N,) projector-to-hit distance
-    pixel_uv: np.ndarray     # (N, 2) image position, pixel units (centres at +0.5)
+    pixel_uv: np.ndarray     # (N, 2) image position, pixel units (centres at +0.5), distorted
+    pinhole_uv: np.ndarray   # (N, 2) the same before lens distortion (where passes are rendered)
     visible: np.ndarray      # (N,) bool: hit, in the image and not occluded from the camera
 
 
@@ -51,6 +52,7 @@ def cast_dots(render_scene, projector: Projector) -> DotTruth:
     sensor, lens = rs.cfg.camera.sensor, rs.cfg.camera.lens
     uv = project_to_pixels(points, rs.pose, lens.focal_length_mm * 1e-3, sensor.pixel_pitch_x_um * 1e-6,
                            sensor.pixel_pitch_y_um * 1e-6, sensor.width_px, sensor.height_px)
+    pinhole = uv
     if rs.cfg.render.distortion is not None:
         uv = distort_pixels(uv, rs.cfg)
     cam = rs.pose.camera_position_m
@@ -63,4 +65,4 @@ def cast_dots(render_scene, projector: Projector) -> DotTruth:
     inside = (uv[:, 0] >= 0) & (uv[:, 0] < sensor.width_px) & (uv[:, 1] >= 0) & (uv[:, 1] < sensor.height_px)
     in_front = (to_pt @ rs.pose.camera_to_rover[:, 2]) > 0
     visible = hit & inside & unoccluded & in_front
-    return DotTruth(points, hit, t, uv, visible)
+    return DotTruth(points, hit, t, uv, pinhole, visible)

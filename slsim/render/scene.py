@@ -140,9 +140,11 @@ class RenderScene:
         self.etendue = etendue_m2_sr(scene)
         self.falloff = cos4_falloff(scene)
         self.window = scene.render.window_px
-        #: Laser passes render in windows around the dots, unless asked for
-        #: full frames or the window would not fit in the image.
-        self.laser_windows = (not scene.render.laser_full_frame
+        #: Passes are refined in windows around the dots (lasers render only
+        #: there), unless asked for full frames, the window would not fit in
+        #: the image, or the camera is Mitsuba's thinlens (which has no
+        #: principal-point offset to move a window without recompiling).
+        self.laser_windows = (not scene.render.laser_full_frame and not scene.render.thin_lens
                               and self.window < min(s.width_px, s.height_px) - 2)
         #: p_y / p_x, and the rows of the square-pixel render grid.
         self.row_scale = s.pixel_pitch_y_um / s.pixel_pitch_x_um
@@ -152,48 +154,60 @@ class RenderScene:
         self.pose = rig_pose(scene.rig)
         self.projectors = {projector_pass_name(p): p for p in scene.projectors}
         d: dict = {"type": "scene"}
-        #: Light group -> id of the sensor whose SRF carries its spectrum.
-        self.group_sensor: dict[str, str] = {}
+        #: Light group -> ids of its full-frame and dot-window sensors (the
+        #: SRF carries the group's spectrum); ``None`` where it has none.
+        self.frame_sensor: dict[str, str | None] = {}
+        self.window_sensor: dict[str, str | None] = {}
         self.groups: list[str] = []
-        r = scene.render
         spectra = solar_spectra(scene)
         if spectra is not None:
             sdir = sun_direction(scene)
             d[SUN] = {"type": "directional", "direction": (-sdir).tolist(),
                       "irradiance": {"type": "uniform", "value": 1.0}}
-            self._add_sensor(d, SUN, broadband_srf(scene, spectra.direct_normal(BROADBAND_NM)),
-                             True, r.sun_spp, "independent")
+            self._add_group(d, SUN, broadband_srf(scene, spectra.direct_normal(BROADBAND_NM)))
             if spectra.diffuse_horizontal is not None:
                 # Isotropic sky: L = E_dh / pi.
                 d[SKY] = {"type": "constant", "radiance": {"type": "uniform", "value": 1.0}}
-                self._add_sensor(d, SKY, broadband_srf(scene, spectra.diffuse_horizontal(BROADBAND_NM) / math.pi),
-                                 True, r.sun_spp, "independent")
+                self._add_group(d, SKY, broadband_srf(scene, spectra.diffuse_horizontal(BROADBAND_NM) / math.pi))
         for name, proj in self.projectors.items():
             d[name] = self._beams_dict(proj)
-            # Projectors with the same line share a sensor.
-            self._add_sensor(d, name, laser_srf(scene, proj), not self.laser_windows, r.laser_spp, "ldsampler",
-                             key=f"sensor_line_{proj.wavelength_nm:g}nm_{proj.line_width_nm:g}nm".replace(".", "p"))
+            # Projectors with the same laser line share their sensors.
+            line = f"line_{proj.wavelength_nm:g}nm_{proj.line_width_nm:g}nm".replace(".", "p")
+            self._add_group(d, name, laser_srf(scene, proj), key=line, frame=not self.laser_windows)
         if scene.leds is not None:
             d[LEDS], led_spectrum = self._leds_dict()
-            self._add_sensor(d, LEDS, broadband_srf(scene, led_spectrum), True, r.sun_spp, "independent")
+            self._add_group(d, LEDS, broadband_srf(scene, led_spectrum))
         for body in world.bodies:
             d[body.name] = self._mesh(body)
         self.scene = mi.load_dict(d)
         self.params = mi.traverse(self.scene)
         self._sensors = {sen.id(): sen for sen in self.scene.sensors()}
+        # Camera rays that escape the scene see the sky only in the sky pass:
+        # every other pass hides directly visible emitters (whose spectrum
+        # would otherwise be weighted by that pass's SRF).
         self.integrators = {
-            "direct": mi.load_dict({"type": "direct", "emitter_samples": 1, "bsdf_samples": 0}),
-            "path": mi.load_dict({"type": "path", "max_depth": scene.render.max_depth}),
+            (kind, hide): mi.load_dict(dict(cfg, hide_emitters=hide))
+            for kind, cfg in (("direct", {"type": "direct", "emitter_samples": 1, "bsdf_samples": 0}),
+                              ("path", {"type": "path", "max_depth": scene.render.max_depth}))
+            for hide in (True, False)
         }
         self._active: str | None = None
 
     # ------------------------------------------------------------------ building
-    def _add_sensor(self, d: dict, group: str, srf, full: bool, spp: int, sampler: str,
-                    key: str | None = None) -> None:
-        key = key or f"sensor_{group}"
-        if key not in d:
-            d[key] = self._sensor_dict(*srf, full=full, spp=spp, sampler=sampler)
-        self.group_sensor[group] = key
+    def _add_group(self, d: dict, group: str, srf, key: str | None = None, frame: bool = True) -> None:
+        """Register a light group with a full-frame sensor (``frame``) and a
+        dot-window sensor (low-discrepancy sampler), both with ``srf``."""
+        key = key or group
+        r = self.cfg.render
+        self.frame_sensor[group] = self.window_sensor[group] = None
+        if frame:
+            self.frame_sensor[group] = f"sensor_{key}_frame"
+            d.setdefault(self.frame_sensor[group], self._sensor_dict(*srf, full=True, spp=r.sun_spp,
+                                                                     sampler="independent"))
+        if self.laser_windows:
+            self.window_sensor[group] = f"sensor_{key}_window"
+            d.setdefault(self.window_sensor[group], self._sensor_dict(*srf, full=False, spp=r.laser_spp,
+                                                                      sampler="ldsampler"))
         self.groups.append(group)
 
     def _sensor_dict(self, wavelengths, srf, full: bool, spp: int, sampler: str) -> dict:
@@ -287,30 +301,32 @@ class RenderScene:
     # ------------------------------------------------------------------ rendering
     def render_group(self, group: str, spp: int | None = None, seed: int = 0, quality: str | None = None,
                      window_centre_px: tuple[float, float] | None = None) -> np.ndarray:
-        """Render one light group; returns e-/s per pixel, float32 (H, W) or
-        (window, window) when ``window_centre_px`` is given (laser passes)."""
+        """Render one light group; returns e-/s per pixel, float32: the full
+        frame (H, W), or the (window, window) tile centred (to the nearest
+        pixel) on ``window_centre_px``."""
         import mitsuba as mi
 
         if group not in self.groups:
             raise KeyError(f"no light group {group!r}; this scene has {', '.join(self.groups)}")
+        windowed = window_centre_px is not None
+        sensor_id = self.window_sensor[group] if windowed else self.frame_sensor[group]
+        if sensor_id is None:
+            raise ValueError(f"{group}: no {'window' if windowed else 'full-frame'} sensor "
+                             f"(laser passes render in dot windows unless render.laser_full_frame)")
         self._activate(group)
-        is_laser = group in self.projectors
-        sensor_id = self.group_sensor[group]
         sensor = self._sensors[sensor_id]
         quality = quality or self.cfg.render.quality
-        integrator = self.integrators["path" if quality == "full" else "direct"]
-        windowed = is_laser and self.laser_windows
+        integrator = self.integrators[("path" if quality == "full" else "direct", group != SKY)]
         out_y0, out_rows, render_y0 = 0, self.height, 0
         if windowed:
-            if window_centre_px is None:
-                raise ValueError("laser passes render in windows: give window_centre_px")
             x0, out_y0 = self.window_origin(window_centre_px)
             out_rows = self.window
             render_y0 = int(math.floor(self._render_row(out_y0)))
             self._shift_window(sensor_id, x0, render_y0)
         if spp is None:
-            spp = (self.cfg.render.laser_spp if is_laser else
-                   self.cfg.render.full_spp if quality == "full" else self.cfg.render.sun_spp)
+            r = self.cfg.render
+            spp = (r.laser_spp if group in self.projectors else r.window_spp) if windowed else (
+                r.full_spp if quality == "full" else r.sun_spp)
         img = np.array(mi.render(self.scene, sensor=sensor, integrator=integrator, spp=spp, seed=seed),
                        dtype=np.float32)[..., 0] * np.float32(self.etendue)
         out = self._to_output_rows(img, render_y0, out_y0, out_rows)

@@ -15,8 +15,13 @@ from slsim.world.heightfield import (Heightfield, add_craters, add_gravel, add_p
                                      power_law_sizes)
 from slsim.world.rocks import make_rock
 
-#: Half-size of the flat ground used when a scene has no terrain mesh [m].
+#: Half-size of the flat ground used when a scene has no terrain mesh, and
+#: of the backstop plane under a terrain mesh [m].
 FLAT_GROUND_HALF_SIZE_M = 50.0
+#: The backstop lies this far below the terrain's lowest point [m]. It
+#: catches the rare camera ray that slips between two triangles of a large
+#: mesh, and shows flat ground beyond the terrain patch.
+BACKSTOP_DEPTH_M = 0.05
 
 
 @dataclass
@@ -77,6 +82,16 @@ def _terrain(scene: Scene) -> tuple[Body, Heightfield | None]:
     if g.pebbles_per_m2 > 0:
         add_gravel(hf, _rng(scene, 2), g.pebbles_per_m2, g.diameter_m, g.height_m, g.albedo_log_sigma)
     return Body("terrain", hf.to_mesh(), surf.material, surf.albedo, hf.albedo_scale.ravel()), hf
+
+
+def _backstop(scene: Scene, hf: Heightfield) -> Body:
+    surf = scene.terrain.surface
+    p0, h = central_ground_point(scene.rig), FLAT_GROUND_HALF_SIZE_M
+    xs, ys = np.array([p0[0] - h, p0[0] + h]), np.array([p0[1] - h, p0[1] + h])
+    X, Y = np.meshgrid(xs, ys)
+    z = _plane_height(scene)(X, Y) + (hf.z_m.min() - _plane_height(scene)(*np.meshgrid(hf.x_m, hf.y_m)).min())
+    plane = Heightfield(xs, ys, z - BACKSTOP_DEPTH_M, np.ones((2, 2)))
+    return Body("backstop", plane.to_mesh(), surf.material, surf.albedo)
 
 
 def _place(meshes: list[trimesh.Trimesh], x: float, y: float, ground_z: float, yaw_deg: float,
@@ -142,4 +157,5 @@ def build_world(scene: Scene) -> WorldModel:
     if scene.world.target is not None:
         return WorldModel(_pixl_target(scene))
     terrain, hf = _terrain(scene)
-    return WorldModel([terrain] + _rocks(scene, hf), hf)
+    backstop = [] if hf is None else [_backstop(scene, hf)]
+    return WorldModel([terrain] + backstop + _rocks(scene, hf), hf)
