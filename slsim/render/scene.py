@@ -244,15 +244,21 @@ class RenderScene:
         leds = self.cfg.leds
         rel = load_curve(leds.spectrum)(BROADBAND_NM)
         spectrum = rel / rad.integrate(rel, BROADBAND_NM)
-        axis = self.pose.camera_to_rover[:, 2]
-        target = self.pose.camera_position_m + self.cfg.rig.slant_range_m * axis
-        origin = target - leds.distance_m * axis
-        up = self.pose.camera_to_rover[:, 1]
         return {"type": "spot",
                 "intensity": {"type": "uniform", "value": leds.count * leds.radiant_intensity_w_per_sr},
                 "cutoff_angle": leds.beam_angle_deg / 2, "beam_width": leds.beam_angle_deg / 2 * 0.95,
-                "to_world": mi.ScalarTransform4f().look_at(origin=origin.tolist(), target=target.tolist(),
-                                                           up=up.tolist())}, spectrum
+                "to_world": self._leds_to_world(self.pose)}, spectrum
+
+    def _leds_to_world(self, pose: RigPose):
+        """The bank sits on the optical axis, ``leds.distance_m`` short of
+        where the axis meets the target at the slant range."""
+        import mitsuba as mi
+
+        axis = pose.camera_to_rover[:, 2]
+        target = pose.camera_position_m + self.cfg.rig.slant_range_m * axis
+        origin = target - self.cfg.leds.distance_m * axis
+        return mi.ScalarTransform4f().look_at(origin=origin.tolist(), target=target.tolist(),
+                                              up=pose.camera_to_rover[:, 1].tolist())
 
     def _mesh(self, body):
         import mitsuba as mi
@@ -288,6 +294,8 @@ class RenderScene:
             self.params[f"{name}.origins"] = mi.Point3f(*[mi.Float(st.origins_m[:, i]) for i in range(3)])
             self.params[f"{name}.directions"] = mi.Vector3f(*[mi.Float(st.directions[:, i]) for i in range(3)])
             self.params[f"{name}.axis_u"] = mi.Vector3f(*[mi.Float(st.axis_u[:, i]) for i in range(3)])
+        if LEDS in self.groups:
+            self.params[f"{LEDS}.to_world"] = self._leds_to_world(pose)
         self.params.update()
 
     def _activate(self, group: str) -> None:
