@@ -92,4 +92,7 @@ render:
   quality: fast
   sun_spp: 1
   laser_spp: 256
+  # Sun and sky in the dot windows: the low polar Sun casts pebble shadows
+  # inside dot pixels; 256 keeps them under the noise bar.
+  window_spp: 256
   window_px: 12

@@ -319,3 +319,29 @@ def test_thin_lens_in_focus_matches_pinhole_dot_energy():
     # F/5.6 at 3.5 mm focused at the slant range: the aperture changes where
     # light lands by a fraction of a pixel, not how much arrives.
     assert b.sum() == pytest.approx(a.sum(), rel=0.01)
+
+
+def test_noise_bar_by_day_on_gravel_under_a_low_sun():
+    """lunar_polar_day as shipped (gravel, rocks, 4 deg Sun): across 6
+    seeds, the MC noise of sun + laser at dot-core pixels stays below 0.3 x
+    the shot noise of the exposure that fills the brightest dot pixel
+    (sun_spp 1 over the frame, 256 spp in the dot windows)."""
+    _variant_ok()
+    from scipy import ndimage
+
+    from slsim.render.passes import render_passes
+
+    scene = load_scene(SCENES / "lunar_polar_day.yaml")
+    rs = _build(scene)
+    runs = [render_passes(rs, seed=s) for s in range(6)]
+    total = np.stack([sum(p.images.values()) for p in runs])
+    laser = np.stack([p.images["laser_laser"] for p in runs]).mean(0)
+    labels, n = ndimage.label(laser > 0.05 * laser.max())
+    core = np.zeros(laser.shape, bool)
+    for i in range(1, n + 1):
+        region = labels == i
+        core |= region & (laser > 0.5 * laser[region].max())
+    mean, std = total.mean(0), total.std(0, ddof=1)
+    exposure = scene.camera.sensor.full_well_e / mean[core].max()
+    shot = np.sqrt(mean[core] * exposure) / exposure
+    assert n >= 9 and np.all(std[core] < 0.3 * shot)
