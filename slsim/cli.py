@@ -112,6 +112,13 @@ def render(
                                       "(default: the scene's render section; laser passes need a power of 4)."),
     seed: Optional[int] = typer.Option(None, "--seed", min=0, help="Random seed (default: the scene's)."),
     quality: Optional[str] = typer.Option(None, "--quality", help="fast (direct light) or full (interreflections)."),
+    expose_now: bool = typer.Option(False, "--expose", help="Also expose laser-on and laser-off frames "
+                                    "(OUT/frame.png, OUT/reference.png) with the scene's detector."),
+    motion_exposure_s: Optional[float] = typer.Option(None, "--motion-blur-s", min=0.0, help="Integrate the "
+                                                      "passes over this exposure while the rover drives at "
+                                                      "traverse.speed_m_per_s (motion blur)."),
+    motion_method: str = typer.Option("subframes", "--motion-method", help="subframes (exact: sub-frame "
+                                      "renders) or image (image-space smear, faster)."),
 ) -> None:
     """Render every light pass of a scene with Mitsuba 3 (spectral).
 
@@ -122,6 +129,8 @@ def render(
     """
     if quality not in (None, "fast", "full"):
         _fail(f"--quality: must be 'fast' or 'full' (got {quality!r})")
+    if motion_method not in ("subframes", "image"):
+        _fail(f"--motion-method: must be 'subframes' or 'image' (got {motion_method!r})")
     if spp is not None and not _is_power_of_4(spp):
         _fail(f"--spp: laser passes use a low-discrepancy sampler whose sample count must be a power of 4 "
               f"(got {spp})")
@@ -134,13 +143,74 @@ def render(
                   transient=True) as bar:
         task = bar.add_task("render", total=None)
         record = render_to_directory(cfg, out, spp=spp, seed=seed, quality=quality,
-                                     progress=lambda name: bar.update(task, description=f"render: {name}"))
+                                     progress=lambda name: bar.update(task, description=f"render: {name}"),
+                                     motion_exposure_s=motion_exposure_s, motion_method=motion_method)
     typer.echo(f"wrote {out / 'passes.exr'} ({', '.join(record['passes'])}), {out / 'preview.png'}, "
                f"{out / 'scene.json'} [{record['variant']}]")
+    if expose_now:
+        from slsim.camera.frames import expose_frames
+        from slsim.render.outputs import read_passes_exr, write_dn_png
+
+        pair = expose_frames(cfg, read_passes_exr(out / "passes.exr"), seed=record["render"]["seed"])
+        bits = cfg.camera.sensor.adc_bits
+        write_dn_png(out / "frame.png", pair.laser_on.dn, bits)
+        write_dn_png(out / "reference.png", pair.laser_off.dn, bits)
+        typer.echo(f"wrote {out / 'frame.png'}, {out / 'reference.png'} (exposure {pair.exposure_s * 1e3:.4g} ms)")
 
 
 def _is_power_of_4(n: int) -> bool:
     return n > 0 and n & (n - 1) == 0 and (n.bit_length() - 1) % 2 == 0
+
+
+@app.command()
+def expose(
+    passes: Path = typer.Argument(..., metavar="PASSES", help="passes.exr written by `slsim render`.",
+                                  show_default=False),
+    scene: Path = typer.Option(..., "--scene", help="The scene the passes were rendered from.", show_default=False),
+    out: Path = typer.Option(..., "-o", "--out", help="DN frame to write (.png; 16-bit when the ADC has more "
+                             "than 8 bits).", show_default=False),
+    exposure_s: Optional[float] = typer.Option(None, "--exposure-s", help="Fixed shutter [s] (default: the "
+                                               "scene's detector.exposure_s, else auto-exposure)."),
+    auto: bool = typer.Option(False, "--auto-exposure", help="Expose the laser frame to "
+                              "detector.auto_exposure.target_dn (seed 000: dots at 230 of 255)."),
+    laser_scale: float = typer.Option(1.0, "--laser-scale", min=0.0, help="Scale every enabled laser's power."),
+    sun_off: bool = typer.Option(False, "--sun-off", help="Switch the Sun and sky off."),
+    reference: bool = typer.Option(False, "--reference", help="Write the laser-off reference frame instead "
+                                   "(same exposure, its own noise draw)."),
+    seed: int = typer.Option(0, "--seed", min=0, help="Noise seed."),
+    electrons: Optional[Path] = typer.Option(None, "--electrons", help="Also write the electron image (EXR)."),
+) -> None:
+    """Expose a frame from rendered passes through the camera's detector chain.
+
+    Exposure, PRNU, photon shot noise, dark current (DSNU, hot pixels),
+    full well and blooming, read noise, gain and offset, ADC -- each stage
+    switchable in the scene's camera.detector.stages.
+    """
+    if exposure_s is not None and auto:
+        _fail("--exposure-s and --auto-exposure: give one or the other")
+    if exposure_s is not None and exposure_s < 0:
+        _fail(f"--exposure-s: must be >= 0 (got {exposure_s:g})")
+    cfg = _load(scene)
+    from slsim.camera.frames import PassError, expose_frames
+    from slsim.render.outputs import read_passes_exr, write_dn_png, write_electrons_exr
+
+    if not passes.is_file():
+        _fail(f"{passes}: no such passes file")
+    try:
+        images = read_passes_exr(passes)
+    except Exception as exc:  # OpenEXR raises plain exceptions for bad files
+        _fail(f"{passes}: not a readable EXR file ({exc})")
+    try:
+        pair = expose_frames(cfg, images, seed=seed, exposure_s=exposure_s, auto_exposure=auto or None,
+                             laser_scale=laser_scale, sun=not sun_off)
+    except PassError as exc:
+        _fail(f"{passes}: {exc}")
+    frame = pair.laser_off if reference else pair.laser_on
+    write_dn_png(out, frame.dn, cfg.camera.sensor.adc_bits)
+    if electrons is not None:
+        write_electrons_exr(electrons, frame.electrons)
+    typer.echo(f"wrote {out} ({'reference' if reference else 'laser-on'} frame, exposure "
+               f"{pair.exposure_s * 1e3:.4g} ms, max {int(frame.dn.max())} DN)")
 
 
 @app.command()

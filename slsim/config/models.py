@@ -98,6 +98,57 @@ class Sensor(Strict):
     adc_bits: Annotated[int, Field(ge=1, le=16)] = 8
 
 
+class Stages(Strict):
+    """Switches of the detector chain's stages, in chain order."""
+
+    photon_shot_noise: bool = True
+    dark_current: bool = True
+    prnu: bool = True
+    full_well: bool = True
+    blooming: bool = True
+    read_noise: bool = True
+    adc: bool = True
+    hot_pixels: bool = True
+
+
+class AutoExposure(Strict):
+    """Exposure that brings a bright percentile of the laser frame to a
+    target level (seed 000 Sec V: dots at 90 % of full scale, 230 of 255)."""
+
+    target_dn: Positive = 230.0
+    #: Percentile of the frame's pixels that is set to ``target_dn``.
+    percentile: Annotated[float, Field(gt=0, le=100)] = 100.0
+    min_exposure_s: Positive = 1e-6
+    max_exposure_s: Positive = 10.0
+
+
+class Detector(Strict):
+    """Detector chain after the photo-electron rates (EMVA 1288 names).
+
+    System gain K [DN/e-] defaults to the gain that maps the full well onto
+    the ADC's full scale, K = (2^N - 1) / full well (seed 001's
+    quantisation of 1e5 e- into 8 bits); ``iso_gain`` multiplies it (an
+    ISO-like analogue gain, seed 000's "ISO400 equivalent").
+    """
+
+    system_gain_dn_per_e: Positive | None = None
+    iso_gain: Positive = 1.0
+    black_offset_dn: NonNegative = 0.0
+    #: Dark-signal non-uniformity: std of the per-pixel dark current, as a
+    #: fraction of the mean (a fixed pattern of the sensor).
+    dsnu: NonNegative = 0.0
+    #: Photo-response non-uniformity: std of the per-pixel gain (fraction).
+    prnu: Annotated[float, Field(ge=0, lt=1)] = 0.0
+    hot_pixel_fraction: Annotated[float, Field(ge=0, le=1)] = 0.0
+    hot_pixel_dark_current_e_per_s: NonNegative = 1000.0
+    #: Seed of the sensor's fixed patterns (PRNU, DSNU, hot pixels).
+    fixed_pattern_seed: Annotated[int, Field(ge=0)] = 0
+    stages: Stages = Stages()
+    #: Fixed shutter [s]; ``null`` uses ``auto_exposure``.
+    exposure_s: Positive | None = None
+    auto_exposure: AutoExposure = AutoExposure()
+
+
 class Lens(Strict):
     focal_length_mm: Positive
     f_number: Positive
@@ -109,6 +160,7 @@ class Camera(Strict):
     lens: Lens
     #: Band-pass filter in front of the lens (1.0 = none).
     filter: SpectrumRef = 1.0
+    detector: Detector = Detector()
 
 
 # --------------------------------------------------------------------------- projectors

@@ -90,3 +90,25 @@ def _default(obj):
 def dots_record(passes: Passes) -> dict:
     return {name: {"pixel_uv": d.pixel_uv, "pinhole_uv": d.pinhole_uv, "visible": d.visible, "hit": d.hit, "range_m": d.range_m,
                    "hit_m": d.hit_m} for name, d in passes.dots.items()}
+
+
+def write_dn_png(path: Path, dn: np.ndarray, bits: int) -> None:
+    """DN frame as PNG: 8-bit for ADCs of up to 8 bits, else 16-bit
+    (codes stored as they are, not rescaled)."""
+    from PIL import Image
+
+    if bits <= 8:
+        img = Image.fromarray(dn.astype(np.uint8), mode="L")
+    else:
+        img = Image.fromarray(dn.astype(np.uint16))
+    _atomic(Path(path), lambda p: img.save(p, format="PNG"))
+
+
+def read_dn_png(path: Path) -> np.ndarray:
+    from PIL import Image
+
+    return np.array(Image.open(path))
+
+
+def write_electrons_exr(path: Path, electrons: np.ndarray) -> None:
+    write_passes_exr(path, {"electrons": electrons.astype(np.float32)})

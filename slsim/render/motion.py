@@ -1,0 +1,131 @@
+"""Motion blur from the rover's motion during an exposure (seed 000 Sec VI).
+
+Two ways to integrate the passes over an exposure of ``exposure_s`` while
+the rover drives at ``speed_m_per_s`` along its forward axis:
+
+* :func:`render_subframes` -- exact: render at K sub-frame poses evenly
+  spaced in time, t_k = (k + 1/2) T / K, and average (each sub-frame with
+  its own seed).
+* :func:`smear_image_space` -- fast: from passes rendered at mid-exposure,
+  move each dot's window along the segment between its ray-cast positions
+  at the start and end of the exposure, and move ambient light along the
+  image motion of the ground plane (a homography), symmetrically about
+  mid-exposure. Exact for dot positions and for ambient light on the
+  ground plane; brightness changes during the exposure are taken at their
+  mid-exposure value (second order), and objects off the ground plane
+  (rocks) get the ground's motion (an error of order height / range).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+from scipy.ndimage import map_coordinates
+
+from slsim.render.passes import Passes, render_passes
+from slsim.render.raycast import cast_dots
+from slsim.render.scene import RenderScene
+from slsim.rig import RigPose, central_ground_point, intersect_plane, project_to_pixels
+
+
+def translated_pose(pose: RigPose, displacement_m: float, yaw_deg: float = 0.0) -> RigPose:
+    """The rig moved ``displacement_m`` along the rover's forward axis."""
+    a = np.radians(yaw_deg)
+    d = displacement_m * np.array([-np.sin(a), np.cos(a), 0.0])
+    return replace(pose, camera_position_m=pose.camera_position_m + d,
+                   projector_position_m=pose.projector_position_m + d)
+
+
+def render_subframes(rs: RenderScene, exposure_s: float, speed_m_per_s: float, subframes: int = 8,
+                     seed: int = 0, quality: str | None = None) -> Passes:
+    """Passes integrated over the exposure by sub-frame rendering."""
+    start = rs.pose
+    total: dict[str, np.ndarray] = {}
+    try:
+        for k in range(subframes):
+            rs.set_pose(translated_pose(start, speed_m_per_s * exposure_s * (k + 0.5) / subframes,
+                                        rs.cfg.rig.yaw_deg))
+            p = render_passes(rs, seed=seed * 997 + k, quality=quality)
+            for name, img in p.images.items():
+                total[name] = total.get(name, 0.0) + img.astype(np.float64) / subframes
+    finally:
+        rs.set_pose(start)
+    rs.set_pose(translated_pose(start, speed_m_per_s * exposure_s / 2, rs.cfg.rig.yaw_deg))
+    dots = render_passes_dots(rs)  # at mid-exposure
+    rs.set_pose(start)
+    return Passes({k: v.astype(np.float32) for k, v in total.items()}, dots)
+
+
+def render_passes_dots(rs: RenderScene) -> dict:
+    return {name: cast_dots(rs, proj) for name, proj in rs.projectors.items()}
+
+
+def ground_flow_px(rs: RenderScene, displacement_m: float) -> np.ndarray:
+    """Image motion (du, dv) over the exposure of the ground-plane point seen
+    at each pixel centre from the current (mid-exposure) pose, when the rig
+    moves ``displacement_m`` forward, centred on mid-exposure; (H, W, 2)."""
+    cfg = rs.cfg
+    s, f = cfg.camera.sensor, cfg.camera.lens.focal_length_mm * 1e-3
+    v, u = np.mgrid[0:rs.height, 0:rs.width] + 0.5
+    d = np.stack([(u - rs.width / 2) * s.pixel_pitch_x_um * 1e-6 / f,
+                  (v - rs.height / 2) * s.pixel_pitch_y_um * 1e-6 / f, np.ones_like(u)], -1).reshape(-1, 3)
+    d = d @ rs.pose.camera_to_rover.T
+    pts = intersect_plane(rs.pose.camera_position_m, d, central_ground_point(cfg.rig), cfg.terrain.normal)
+    px = lambda pose: project_to_pixels(pts, pose, f, s.pixel_pitch_x_um * 1e-6,  # noqa: E731
+                                        s.pixel_pitch_y_um * 1e-6, rs.width, rs.height)
+    flow = (px(translated_pose(rs.pose, displacement_m / 2, cfg.rig.yaw_deg))
+            - px(translated_pose(rs.pose, -displacement_m / 2, cfg.rig.yaw_deg)))
+    return np.nan_to_num(flow).reshape(rs.height, rs.width, 2)
+
+
+def _smear(image: np.ndarray, flow: np.ndarray, steps: int) -> np.ndarray:
+    """Time average of the image moving by s x flow, s uniform in [-1/2, 1/2]."""
+    h, w = image.shape
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float64)
+    out = np.zeros((h, w))
+    for k in range(steps):
+        s = (k + 0.5) / steps - 0.5
+        out += map_coordinates(image, [yy - s * flow[..., 1], xx - s * flow[..., 0]], order=1, mode="constant")
+    return (out / steps).astype(np.float32)
+
+
+def smear_image_space(rs: RenderScene, passes: Passes, exposure_s: float, speed_m_per_s: float,
+                      steps: int = 16) -> Passes:
+    """Blur passes rendered at ``rs``'s current pose, taken as mid-exposure
+    (see module doc)."""
+    disp = speed_m_per_s * exposure_s
+    flow_ground = ground_flow_px(rs, disp)
+    mid = rs.pose
+    try:
+        rs.set_pose(translated_pose(mid, -disp / 2, rs.cfg.rig.yaw_deg))
+        start_dots = render_passes_dots(rs)
+        rs.set_pose(translated_pose(mid, disp / 2, rs.cfg.rig.yaw_deg))
+        end_dots = render_passes_dots(rs)
+    finally:
+        rs.set_pose(mid)
+    out: dict[str, np.ndarray] = {}
+    for name, img in passes.images.items():
+        if name not in rs.projectors:
+            out[name] = _smear(img, flow_ground, steps)
+            continue
+        # Each dot's neighbourhood moves with the dot, from its start to its
+        # end position (smeared tile by tile: laser light is only there).
+        dm, d0, d1 = passes.dots[name], start_dots[name], end_dots[name]
+        blurred = np.zeros_like(img)
+        for k in np.flatnonzero(dm.hit & d0.hit & d1.hit):
+            shift = d1.pinhole_uv[k] - d0.pinhole_uv[k]
+            pad = rs.window + int(np.ceil(np.abs(shift).max()))
+            x0, y0 = rs.window_origin(dm.pinhole_uv[k])
+            xa, ya = max(x0 - pad, 0), max(y0 - pad, 0)
+            xb, yb = min(x0 + rs.window + pad, rs.width), min(y0 + rs.window + pad, rs.height)
+            if xb <= xa or yb <= ya:
+                continue
+            tile = np.zeros_like(img[ya:yb, xa:xb])
+            x1, y1 = x0, y0
+            sl = (slice(max(y1, ya) - ya, min(y1 + rs.window, yb) - ya), slice(max(x1, xa) - xa, min(x1 + rs.window, xb) - xa))
+            tile[sl] = img[ya:yb, xa:xb][sl]
+            flow = np.broadcast_to(shift, tile.shape + (2,))
+            blurred[ya:yb, xa:xb] += _smear(tile, flow, steps)
+        out[name] = blurred
+    return Passes(out, passes.dots)
