@@ -79,7 +79,6 @@ def test_laser_scale_and_sun_off_recombine_passes(rendered, tmp_path):
 
     scene = load("bumper_day_1p2m")
     passes = read_passes_exr(rendered["bumper_day_1p2m"] / "passes.exr")
-    det = {"exposure_s": 1e-3}
     a = expose_frames(scene, passes, seed=1, exposure_s=1e-3)
     b = expose_frames(scene, passes, seed=1, exposure_s=1e-3, laser_scale=0.0)
     c = expose_frames(scene, passes, seed=1, exposure_s=1e-3, sun=False)
@@ -87,7 +86,6 @@ def test_laser_scale_and_sun_off_recombine_passes(rendered, tmp_path):
     assert abs(b.laser_on.electrons.mean() - a.laser_off.electrons.mean()) < 0.01 * a.laser_off.electrons.mean()
     assert c.laser_off.electrons.mean() < 0.01 * a.laser_off.electrons.mean()
     assert not np.array_equal(a.laser_on.dn, a.laser_off.dn)
-    assert det
 
 
 @pytest.mark.parametrize("case", ["missing_pass", "negative_exposure", "bad_bits"])

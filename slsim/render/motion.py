@@ -24,7 +24,7 @@ import numpy as np
 from scipy.ndimage import map_coordinates
 
 from slsim.render.passes import Passes, render_passes
-from slsim.render.raycast import cast_dots
+from slsim.render.raycast import cast_all_dots
 from slsim.render.scene import RenderScene
 from slsim.rig import RigPose, central_ground_point, intersect_plane, project_to_pixels
 
@@ -52,13 +52,9 @@ def render_subframes(rs: RenderScene, exposure_s: float, speed_m_per_s: float, s
     finally:
         rs.set_pose(start)
     rs.set_pose(translated_pose(start, speed_m_per_s * exposure_s / 2, rs.cfg.rig.yaw_deg))
-    dots = render_passes_dots(rs)  # at mid-exposure
+    dots = cast_all_dots(rs)  # at mid-exposure
     rs.set_pose(start)
     return Passes({k: v.astype(np.float32) for k, v in total.items()}, dots)
-
-
-def render_passes_dots(rs: RenderScene) -> dict:
-    return {name: cast_dots(rs, proj) for name, proj in rs.projectors.items()}
 
 
 def ground_flow_px(rs: RenderScene, displacement_m: float) -> np.ndarray:
@@ -99,9 +95,9 @@ def smear_image_space(rs: RenderScene, passes: Passes, exposure_s: float, speed_
     mid = rs.pose
     try:
         rs.set_pose(translated_pose(mid, -disp / 2, rs.cfg.rig.yaw_deg))
-        start_dots = render_passes_dots(rs)
+        start_dots = cast_all_dots(rs)
         rs.set_pose(translated_pose(mid, disp / 2, rs.cfg.rig.yaw_deg))
-        end_dots = render_passes_dots(rs)
+        end_dots = cast_all_dots(rs)
     finally:
         rs.set_pose(mid)
     out: dict[str, np.ndarray] = {}

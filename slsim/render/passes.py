@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from slsim.render.raycast import DotTruth, cast_dots
+from slsim.render.raycast import DotTruth, cast_all_dots
 from slsim.render.scene import RenderScene
 
 
@@ -25,7 +25,6 @@ from slsim.render.scene import RenderScene
 class Passes:
     images: dict[str, np.ndarray]
     dots: dict[str, DotTruth] = field(default_factory=dict)
-    spp: dict[str, int] = field(default_factory=dict)
 
 
 def _pass_seed(seed: int, group_index: int, window_index: int = 0) -> int:
@@ -71,9 +70,7 @@ def render_passes(rs: RenderScene, spp: int | None = None, seed: int | None = No
     from slsim.render.distortion import apply_distortion
 
     seed = rs.cfg.render.seed if seed is None else seed
-    out = Passes({})
-    for name, proj in rs.projectors.items():
-        out.dots[name] = cast_dots(rs, proj)
+    out = Passes({}, cast_all_dots(rs))
     centres = window_centres(rs, out.dots) if rs.laser_windows else np.zeros((0, 2))
     for gi, group in enumerate(rs.groups):
         if progress:

@@ -66,3 +66,8 @@ def cast_dots(render_scene, projector: Projector) -> DotTruth:
     in_front = (to_pt @ rs.pose.camera_to_rover[:, 2]) > 0
     visible = hit & inside & unoccluded & in_front
     return DotTruth(points, hit, t, uv, pinhole, visible)
+
+
+def cast_all_dots(render_scene) -> dict[str, DotTruth]:
+    """:func:`cast_dots` for every projector of the scene, by pass name."""
+    return {name: cast_dots(render_scene, proj) for name, proj in render_scene.projectors.items()}
