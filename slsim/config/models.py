@@ -314,6 +314,12 @@ class Terrain(Strict):
 
 
 # --------------------------------------------------------------------------- world
+def _check_range(model, lo: str, hi: str):
+    if getattr(model, lo) >= getattr(model, hi):
+        raise ValueError(f"{lo} must be smaller than {hi} (got {getattr(model, lo)} and {getattr(model, hi)})")
+    return model
+
+
 class Craters(Strict):
     """Bowl craters with a power-law size-frequency distribution:
     N(>D) per m^2 = density_per_m2 (D / min_diameter_m)^-sfd_exponent."""
@@ -324,6 +330,10 @@ class Craters(Strict):
     sfd_exponent: Positive = 2.0
     depth_to_diameter: Annotated[float, Field(gt=0, le=0.5)] = 0.15
     rim_height_to_diameter: NonNegative = 0.03
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "Craters":
+        return _check_range(self, "min_diameter_m", "max_diameter_m")
 
 
 class Gravel(Strict):
@@ -381,6 +391,12 @@ class RockField(Strict):
     classes: list[RockClass] = ["large_angular", "ejecta_block", "small_angular", "aggregate"]
     #: Albedo drawn uniformly in [min, max] (seed 000 Sec V: <10 % to 33 %).
     albedo_range: tuple[Annotated[float, Field(gt=0, le=1)], Annotated[float, Field(gt=0, le=1)]] = (0.10, 0.33)
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "RockField":
+        if self.albedo_range[0] > self.albedo_range[1]:
+            raise ValueError(f"albedo_range must be [min, max] (got {list(self.albedo_range)})")
+        return _check_range(self, "min_size_m", "max_size_m")
 
 
 class Hole(Strict):

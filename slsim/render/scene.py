@@ -239,7 +239,6 @@ class RenderScene:
     def _leds_dict(self) -> tuple[dict, np.ndarray]:
         """The LED bank as one spot light between camera and target, and its
         spectrum normalised to 1 over wavelength (folded into the SRF)."""
-        import mitsuba as mi
 
         leds = self.cfg.leds
         rel = load_curve(leds.spectrum)(BROADBAND_NM)
