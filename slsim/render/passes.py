@@ -62,8 +62,9 @@ def render_passes(rs: RenderScene, spp: int | None = None, seed: int | None = No
     """Every light group of ``rs`` at its current pose.
 
     Each group is rendered over the full frame (ambient light; lasers only
-    with ``render.laser_full_frame``) and in a window around every ray-cast
-    dot, pasted over the frame. ``spp`` overrides every sample count of the
+    with ``render.laser_full_frame``) and in windows pasted over it: an
+    ambient pass around every ray-cast dot of every projector, a laser pass
+    around its own dots (its light is nowhere else). ``spp`` overrides every sample count of the
     scene's ``render`` section (a power of 4, for the windows' ldsampler).
     ``progress`` is an optional callable(name) called per pass.
     """
@@ -79,7 +80,8 @@ def render_passes(rs: RenderScene, spp: int | None = None, seed: int | None = No
             img = rs.render_group(group, spp=spp, seed=_pass_seed(seed, gi), quality=quality)
         else:
             img = np.zeros((rs.height, rs.width), np.float32)
-        img = paste_windows(rs, img, group, centres, spp, seed, gi, quality)
+        own = window_centres(rs, {group: out.dots[group]}) if group in out.dots and rs.laser_windows else None
+        img = paste_windows(rs, img, group, centres if own is None else own, spp, seed, gi, quality)
         if rs.cfg.render.distortion is not None:
             img = apply_distortion(img, rs.cfg)
         out.images[group] = img

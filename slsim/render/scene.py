@@ -334,6 +334,8 @@ class RenderScene:
             r = self.cfg.render
             spp = (r.laser_spp if group in self.projectors else r.window_spp) if windowed else (
                 r.full_spp if quality == "full" else r.sun_spp)
+        if windowed:
+            spp = max(spp, 4)  # the low-discrepancy sampler's smallest square
         img = np.array(mi.render(self.scene, sensor=sensor, integrator=integrator, spp=spp, seed=seed),
                        dtype=np.float32)[..., 0] * np.float32(self.etendue)
         out = self._to_output_rows(img, render_y0, out_y0, out_rows)
