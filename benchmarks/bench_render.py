@@ -3,8 +3,9 @@
 slsim: ``render_passes`` (ray-cast truth, ambient frame passes, dot windows
 of every pass, cos^4, pasting). Baseline: a bare script that makes the same
 Mitsuba calls on the same built scene -- the same pose update, one
-full-frame render per ambient pass and one render per dot window -- with
+full-frame render per ambient pass and one batch render of the dot windows -- with
 none of slsim's bookkeeping. The ratio is slsim's overhead.
+All windows of a pass are one ``batch``-sensor render in both.
 """
 
 from __future__ import annotations
@@ -50,13 +51,16 @@ def _bare(rs, centres):
                 img = np.zeros((rs.height, rs.width), np.float32)
             sid = rs.window_sensor[group]
             spp = rs.cfg.render.laser_spp if group.startswith("laser_") else rs.cfg.render.window_spp
-            for u, v in centres:
-                x0, y0 = int(u) - rs.window // 2, int(v) - rs.window // 2
-                params[f"{sid}.principal_point_offset_x"] = x0 / rs.width
-                params[f"{sid}.principal_point_offset_y"] = y0 / rs.render_height
-                params.update()
-                tile = np.array(mi.render(scene, sensor=sensors[sid], integrator=integ, spp=spp))[..., 0]
-                img[y0:y0 + rs.window, x0:x0 + rs.window] = tile * rs.etendue
+            w, h = rs.window, rs.window_rows
+            for k, (u, v) in enumerate(centres):
+                x0, y0 = int(u) - w // 2, int(v) - w // 2
+                params[f"{sid}.w{k}.principal_point_offset_x"] = (x0 + w / 2 - rs.width / 2) / w
+                params[f"{sid}.w{k}.principal_point_offset_y"] = (y0 + h / 2 - rs.render_height / 2) / h
+            params.update()
+            tiles = np.array(mi.render(scene, sensor=sensors[sid], integrator=integ, spp=spp))[..., 0]
+            for k, (u, v) in enumerate(centres):
+                x0, y0 = int(u) - w // 2, int(v) - w // 2
+                img[y0:y0 + w, x0:x0 + w] = tiles[:, k * w:(k + 1) * w] * rs.etendue
             out[group] = img
         return out
     return frame

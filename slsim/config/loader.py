@@ -160,7 +160,7 @@ def _describe(err: dict, loc: tuple) -> str:
         return "unknown key" + (f" (allowed here: {', '.join(allowed)})" if allowed else "")
     if kind == "missing":
         return "required field is missing"
-    msg = err["msg"]
+    msg = err["msg"].removeprefix("Value error, ")
     msg = msg[0].lower() + msg[1:]
     if "input" in err and not isinstance(err["input"], dict):
         msg += f" (got {err['input']!r})"
@@ -168,10 +168,13 @@ def _describe(err: dict, loc: tuple) -> str:
 
 
 def _origin_of(loc: tuple, origin: dict, default: str) -> str:
-    for n in range(len(loc), 0, -1):
-        if loc[:n] in origin:
-            return origin[loc[:n]]
-    return default
+    """The file that last set ``loc``, a parent of it or a key below it
+    (``origin`` is in merge order: children after their parents)."""
+    found = default
+    for key, source in origin.items():
+        if key[: len(loc)] == loc or loc[: len(key)] == key:
+            found = source
+    return found
 
 
 def load_scene(path: str | Path) -> Scene:

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
 
 Positive = Annotated[float, Field(gt=0)]
 NonNegative = Annotated[float, Field(ge=0)]
@@ -457,6 +457,15 @@ class Distortion(Strict):
     p2: float = 0.0
 
 
+def _power_of_4(n: int) -> int:
+    if n & (n - 1) or (n.bit_length() - 1) % 2:
+        raise ValueError("must be a power of 4 for the low-discrepancy sampler")
+    return n
+
+
+PowerOf4 = Annotated[int, Field(gt=0), AfterValidator(_power_of_4)]
+
+
 class Render(Strict):
     """How passes are rendered.
 
@@ -474,8 +483,8 @@ class Render(Strict):
     sun_spp: Annotated[int, Field(gt=0)] = 1
     full_spp: Annotated[int, Field(gt=0)] = 1
     max_depth: Annotated[int, Field(ge=2)] = 5
-    laser_spp: Annotated[int, Field(gt=0)] = 256
-    window_spp: Annotated[int, Field(gt=0)] = 64
+    laser_spp: PowerOf4 = 256
+    window_spp: PowerOf4 = 64
     window_px: Annotated[int, Field(ge=4)] = 16
     #: Render the laser passes over the whole frame instead of windows.
     laser_full_frame: bool = False

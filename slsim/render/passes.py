@@ -45,11 +45,12 @@ def window_centres(rs: RenderScene, dots: dict[str, DotTruth]) -> np.ndarray:
 def paste_windows(rs: RenderScene, frame: np.ndarray, group: str, centres: np.ndarray, spp: int | None,
                   seed: int, group_index: int, quality: str | None = None) -> np.ndarray:
     """Render ``group`` in a window at each centre and paste it over ``frame``."""
+    if len(centres) == 0:
+        return frame
     w = rs.window
-    for k, (u, v) in enumerate(centres):
+    tiles = rs.render_windows(group, centres, spp=spp, seed=_pass_seed(seed, group_index, 1), quality=quality)
+    for (u, v), tile in zip(centres, tiles):
         x0, y0 = rs.window_origin((u, v))
-        tile = rs.render_group(group, spp=spp, seed=_pass_seed(seed, group_index, k + 1), quality=quality,
-                               window_centre_px=(u, v))
         xa, ya = max(x0, 0), max(y0, 0)
         xb, yb = min(x0 + w, rs.width), min(y0 + w, rs.height)
         if xb > xa and yb > ya:

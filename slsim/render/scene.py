@@ -158,6 +158,7 @@ class RenderScene:
         #: SRF carries the group's spectrum); ``None`` where it has none.
         self.frame_sensor: dict[str, str | None] = {}
         self.window_sensor: dict[str, str | None] = {}
+        self.window_slots: dict[str, int] = {}
         self.groups: list[str] = []
         spectra = solar_spectra(scene)
         if spectra is not None:
@@ -173,7 +174,8 @@ class RenderScene:
             d[name] = self._beams_dict(proj)
             # Projectors with the same laser line share their sensors.
             line = f"line_{proj.wavelength_nm:g}nm_{proj.line_width_nm:g}nm".replace(".", "p")
-            self._add_group(d, name, laser_srf(scene, proj), key=line, frame=not self.laser_windows)
+            self._add_group(d, name, laser_srf(scene, proj), key=line, frame=not self.laser_windows,
+                            slots=proj.beam_count)
         if scene.leds is not None:
             d[LEDS], led_spectrum = self._leds_dict()
             self._add_group(d, LEDS, broadband_srf(scene, led_spectrum))
@@ -194,29 +196,55 @@ class RenderScene:
         self._active: str | None = None
 
     # ------------------------------------------------------------------ building
-    def _add_group(self, d: dict, group: str, srf, key: str | None = None, frame: bool = True) -> None:
+    def _add_group(self, d: dict, group: str, srf, key: str | None = None, frame: bool = True,
+                   slots: int | None = None) -> None:
         """Register a light group with a full-frame sensor (``frame``) and a
-        dot-window sensor (low-discrepancy sampler), both with ``srf``."""
+        batch of ``slots`` dot-window sensors (low-discrepancy sampler, one
+        render call for all windows), both with ``srf``."""
         key = key or group
         r = self.cfg.render
         self.frame_sensor[group] = self.window_sensor[group] = None
         if frame:
             self.frame_sensor[group] = f"sensor_{key}_frame"
-            d.setdefault(self.frame_sensor[group], self._sensor_dict(*srf, full=True, spp=r.sun_spp,
-                                                                     sampler="independent"))
+            laser = group in self.projectors
+            d.setdefault(self.frame_sensor[group], self._sensor_dict(
+                *srf, spp=r.laser_spp if laser else r.sun_spp, sampler="ldsampler" if laser else "independent"))
         if self.laser_windows:
-            self.window_sensor[group] = f"sensor_{key}_window"
-            d.setdefault(self.window_sensor[group], self._sensor_dict(*srf, full=False, spp=r.laser_spp,
-                                                                      sampler="ldsampler"))
+            slots = slots or sum(p.beam_count for p in self.cfg.projectors)
+            sid = f"sensor_{key}_windows{slots}"
+            self.window_sensor[group] = sid
+            if sid not in d:
+                d[sid] = self._window_batch_dict(*srf, slots=slots, spp=r.laser_spp)
+            self.window_slots[sid] = slots
         self.groups.append(group)
 
-    def _sensor_dict(self, wavelengths, srf, full: bool, spp: int, sampler: str) -> dict:
+    def _window_batch_dict(self, wavelengths, srf, slots: int, spp: int) -> dict:
+        """A Mitsuba ``batch`` sensor of ``slots`` pinhole cameras, each
+        seeing one window (``window_px`` x its render rows) of the full
+        camera: same pose and pixel pitch, moved onto its window by its
+        principal-point offset (no recompilation when windows move)."""
+        w, h = self.window, self.window_rows
+        s, f = self.cfg.camera.sensor, self.cfg.camera.lens.focal_length_mm * 1e-3
+        band = _irregular(wavelengths, srf)
+        film = {"type": "specfilm", "width": w, "height": h, "component_format": "float32",
+                "rfilter": {"type": "box"}, "band": band}
+        fov = math.degrees(2 * math.atan(w * s.pixel_pitch_x_um * 1e-6 / (2 * f)))
+        batch = {"type": "batch", "film": dict(film, width=slots * w),
+                 "sampler": {"type": "ldsampler", "sample_count": spp}}
+        tag = float(len(self.window_slots))  # this batch's index
+        for k in range(slots):
+            # Distinct offsets keep Mitsuba from merging identical children
+            # (within a batch and across batches): merged children would
+            # share their principal-point offsets.
+            batch[f"w{k}"] = {"type": "perspective", "fov": fov, "fov_axis": "x", "near_clip": 1e-4,
+                              "far_clip": 1e4, "to_world": sensor_to_world(self.pose), "film": film,
+                              "principal_point_offset_x": 10.0 + k, "principal_point_offset_y": 10.0 + tag}
+        return batch
+
+    def _sensor_dict(self, wavelengths, srf, spp: int, sampler: str) -> dict:
         film = {"type": "specfilm", "width": self.width, "height": self.render_height,
                 "component_format": "float32", "rfilter": {"type": "box"},
                 "band": _irregular(wavelengths, srf)}
-        if not full:
-            film["crop_width"], film["crop_height"] = self.window, self.window_rows
-            film["crop_offset_x"] = film["crop_offset_y"] = 0
         cfg = self.cfg
         kind = "thinlens" if cfg.render.thin_lens else "perspective"
         sensor = {"type": kind, "fov": self.fov_x_deg, "fov_axis": "x",
@@ -287,7 +315,11 @@ class RenderScene:
         self.pose = pose
         tw = sensor_to_world(pose)
         for sid in self._sensors:
-            self.params[f"{sid}.to_world"] = tw
+            if sid in self.window_slots:
+                for k in range(self.window_slots[sid]):
+                    self.params[f"{sid}.w{k}.to_world"] = tw
+            else:
+                self.params[f"{sid}.to_world"] = tw
         for name, proj in self.projectors.items():
             st = beam_state(proj, pose, self.cfg.world.seed)
             self.params[f"{name}.origins"] = mi.Point3f(*[mi.Float(st.origins_m[:, i]) for i in range(3)])
@@ -306,42 +338,64 @@ class RenderScene:
         self._active = group
 
     # ------------------------------------------------------------------ rendering
-    def render_group(self, group: str, spp: int | None = None, seed: int = 0, quality: str | None = None,
-                     window_centre_px: tuple[float, float] | None = None) -> np.ndarray:
-        """Render one light group; returns e-/s per pixel, float32: the full
-        frame (H, W), or the (window, window) tile centred (to the nearest
-        pixel) on ``window_centre_px``."""
+    def _integrator(self, group: str, quality: str | None):
+        quality = quality or self.cfg.render.quality
+        return self.integrators[("path" if quality == "full" else "direct", group != SKY)], quality
+
+    def render_group(self, group: str, spp: int | None = None, seed: int = 0,
+                     quality: str | None = None) -> np.ndarray:
+        """Render one light group over the full frame; e-/s per pixel, (H, W) float32."""
         import mitsuba as mi
 
         if group not in self.groups:
             raise KeyError(f"no light group {group!r}; this scene has {', '.join(self.groups)}")
-        windowed = window_centre_px is not None
-        sensor_id = self.window_sensor[group] if windowed else self.frame_sensor[group]
+        sensor_id = self.frame_sensor[group]
         if sensor_id is None:
-            raise ValueError(f"{group}: no {'window' if windowed else 'full-frame'} sensor "
-                             f"(laser passes render in dot windows unless render.laser_full_frame)")
+            raise ValueError(f"{group}: no full-frame sensor (laser passes render in dot windows "
+                             f"unless render.laser_full_frame)")
         self._activate(group)
-        sensor = self._sensors[sensor_id]
-        quality = quality or self.cfg.render.quality
-        integrator = self.integrators[("path" if quality == "full" else "direct", group != SKY)]
-        out_y0, out_rows, render_y0 = 0, self.height, 0
-        if windowed:
-            x0, out_y0 = self.window_origin(window_centre_px)
-            out_rows = self.window
-            render_y0 = int(math.floor(self._render_row(out_y0)))
-            self._shift_window(sensor_id, x0, render_y0)
+        integrator, quality = self._integrator(group, quality)
         if spp is None:
             r = self.cfg.render
-            spp = (r.laser_spp if group in self.projectors else r.window_spp) if windowed else (
-                r.full_spp if quality == "full" else r.sun_spp)
-        if windowed:
-            spp = max(spp, 4)  # the low-discrepancy sampler's smallest square
-        img = np.array(mi.render(self.scene, sensor=sensor, integrator=integrator, spp=spp, seed=seed),
-                       dtype=np.float32)[..., 0] * np.float32(self.etendue)
-        out = self._to_output_rows(img, render_y0, out_y0, out_rows)
-        if windowed:
-            return out * _window_of(self.falloff, x0, out_y0, self.window)
-        return out * self.falloff
+            spp = r.laser_spp if group in self.projectors else (r.full_spp if quality == "full" else r.sun_spp)
+        img = np.array(mi.render(self.scene, sensor=self._sensors[sensor_id], integrator=integrator, spp=spp,
+                                 seed=seed), dtype=np.float32)[..., 0] * np.float32(self.etendue)
+        return self._to_output_rows(img, 0, 0, self.height) * self.falloff
+
+    def render_windows(self, group: str, centres_px: np.ndarray, spp: int | None = None, seed: int = 0,
+                       quality: str | None = None) -> list[np.ndarray]:
+        """Render one light group in a ``window_px`` window centred (to the
+        nearest pixel) on each of ``centres_px``; one Mitsuba call per batch
+        of windows. Returns the (window, window) tiles in e-/s per pixel."""
+        import mitsuba as mi
+
+        sid = self.window_sensor.get(group)
+        if sid is None:
+            raise ValueError(f"{group}: no window sensor (windows are off for this scene)")
+        self._activate(group)
+        integrator, _ = self._integrator(group, quality)
+        if spp is None:
+            spp = self.cfg.render.laser_spp if group in self.projectors else self.cfg.render.window_spp
+        spp = max(spp, 4)  # the low-discrepancy sampler's smallest square
+        slots, w, h = self.window_slots[sid], self.window, self.window_rows
+        tiles = []
+        for start in range(0, len(centres_px), slots):
+            chunk = centres_px[start:start + slots]
+            origins = []
+            for k, centre in enumerate(chunk):
+                x0, y0 = self.window_origin(centre)
+                ry0 = int(math.floor(self._render_row(y0)))
+                origins.append((x0, y0, ry0))
+                # Offsets in units of the child's film, from the full camera's centre.
+                self.params[f"{sid}.w{k}.principal_point_offset_x"] = (x0 + w / 2 - self.width / 2) / w
+                self.params[f"{sid}.w{k}.principal_point_offset_y"] = (ry0 + h / 2 - self.render_height / 2) / h
+            self.params.update()
+            img = np.array(mi.render(self.scene, sensor=self._sensors[sid], integrator=integrator, spp=spp,
+                                     seed=seed + start), dtype=np.float32)[..., 0] * np.float32(self.etendue)
+            for k, (x0, y0, ry0) in enumerate(origins):
+                tile = self._to_output_rows(img[:, k * w:(k + 1) * w], ry0, y0, w)
+                tiles.append(tile * _window_of(self.falloff, x0, y0, w))
+        return tiles
 
     def _render_row(self, out_row):
         """Render-grid row coordinate of an output-grid row boundary."""
@@ -362,11 +416,3 @@ class RenderScene:
         """Top-left pixel of the window centred (to the nearest pixel) on ``centre_px``."""
         half = self.window // 2
         return int(math.floor(centre_px[0])) - half, int(math.floor(centre_px[1])) - half
-
-    def _shift_window(self, sensor_id: str, x0: int, render_y0: int) -> None:
-        # The film crop stays at the top-left corner (fixed size, no
-        # recompilation); shifting the principal point brings the window's
-        # scene content there. Offsets are fractions of the film size.
-        self.params[f"{sensor_id}.principal_point_offset_x"] = x0 / self.width
-        self.params[f"{sensor_id}.principal_point_offset_y"] = render_y0 / self.render_height
-        self.params.update()
