@@ -73,7 +73,7 @@ def render_passes(rs: RenderScene, spp: int | None = None, seed: int | None = No
 
     seed = rs.cfg.render.seed if seed is None else seed
     out = Passes({}, cast_all_dots(rs))
-    centres = window_centres(rs, out.dots) if rs.laser_windows else np.zeros((0, 2))
+    centres = window_centres(rs, out.dots) if rs.dot_windows else np.zeros((0, 2))
     for gi, group in enumerate(rs.groups):
         if progress:
             progress(group)
@@ -81,7 +81,7 @@ def render_passes(rs: RenderScene, spp: int | None = None, seed: int | None = No
             img = rs.render_group(group, spp=spp, seed=_pass_seed(seed, gi), quality=quality)
         else:
             img = np.zeros((rs.height, rs.width), np.float32)
-        own = window_centres(rs, {group: out.dots[group]}) if group in out.dots and rs.laser_windows else None
+        own = window_centres(rs, {group: out.dots[group]}) if group in out.dots and rs.dot_windows else None
         img = paste_windows(rs, img, group, centres if own is None else own, spp, seed, gi, quality)
         if rs.cfg.render.distortion is not None:
             img = apply_distortion(img, rs.cfg)

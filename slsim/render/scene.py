@@ -3,9 +3,12 @@
 Every light group (the Sun's direct beam, the diffuse sky, each projector,
 the LED bank) is an emitter in one Mitsuba scene. A pass turns one group on
 (``sampling_weight`` 1, the others 0), so images are linear in each source
-and any power or on/off combination is a weighted sum of passes. Each pass
-kind has its own sensor (same pose, its own film SRF): broadband for the
-Sun, sky and LEDs, the laser line for each projector.
+and any power or on/off combination is a weighted sum of passes. Each
+group has its own sensors, all at the camera's pose, whose film SRF
+carries the group's spectrum (see :mod:`slsim.render.response`): a
+full-frame one (ambient light), and a ``batch`` sensor of small pinhole
+cameras, one per dot window, that renders every window of a pass in one
+call.
 
 New poses update sensors and beams through ``mi.traverse`` -- no
 recompilation (a fresh ``load_dict`` recompiles every kernel).
@@ -144,7 +147,7 @@ class RenderScene:
         #: there), unless asked for full frames, the window would not fit in
         #: the image, or the camera is Mitsuba's thinlens (which has no
         #: principal-point offset to move a window without recompiling).
-        self.laser_windows = (not scene.render.laser_full_frame and not scene.render.thin_lens
+        self.dot_windows = (not scene.render.laser_full_frame and not scene.render.thin_lens
                               and self.window < min(s.width_px, s.height_px) - 2)
         #: p_y / p_x, and the rows of the square-pixel render grid.
         self.row_scale = s.pixel_pitch_y_um / s.pixel_pitch_x_um
@@ -174,7 +177,7 @@ class RenderScene:
             d[name] = self._beams_dict(proj)
             # Projectors with the same laser line share their sensors.
             line = f"line_{proj.wavelength_nm:g}nm_{proj.line_width_nm:g}nm".replace(".", "p")
-            self._add_group(d, name, laser_srf(scene, proj), key=line, frame=not self.laser_windows,
+            self._add_group(d, name, laser_srf(scene, proj), key=line, frame=not self.dot_windows,
                             slots=proj.beam_count)
         if scene.leds is not None:
             d[LEDS], led_spectrum = self._leds_dict()
@@ -209,7 +212,7 @@ class RenderScene:
             laser = group in self.projectors
             d.setdefault(self.frame_sensor[group], self._sensor_dict(
                 *srf, spp=r.laser_spp if laser else r.sun_spp, sampler="ldsampler" if laser else "independent"))
-        if self.laser_windows:
+        if self.dot_windows:
             slots = slots or sum(p.beam_count for p in self.cfg.projectors)
             sid = f"sensor_{key}_windows{slots}"
             self.window_sensor[group] = sid
