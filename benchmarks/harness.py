@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import statistics
 import time
 from dataclasses import dataclass
 from typing import Callable
@@ -32,11 +31,12 @@ def case(name: str):
 
 
 def best_of(fn: Callable[[], object], repeat: int = 5, number: int = 1) -> float:
-    """Median over ``repeat`` runs of the mean time of ``number`` calls [s]."""
+    """Best (minimum) over ``repeat`` runs of the mean time of ``number``
+    calls [s]: the least disturbed run on a shared machine."""
     times = []
     for _ in range(repeat):
         t0 = time.perf_counter()
         for _ in range(number):
             fn()
         times.append((time.perf_counter() - t0) / number)
-    return statistics.median(times)
+    return min(times)

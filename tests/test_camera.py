@@ -105,6 +105,14 @@ def test_prnu_and_dsnu_are_fixed_patterns():
     assert np.array_equal(p1.gain, p2.gain)
     assert np.std(p1.gain) == pytest.approx(0.02, rel=0.02)
     assert np.std(p1.dark_e_per_s) / 10.0 == pytest.approx(0.3, rel=0.03)
+    # Hot pixels: the configured fraction, at their own dark current.
+    from slsim.camera.chain import dark_current_map
+
+    m3 = _model(dark_current_e_per_s=10.0, hot_pixel_fraction=0.01, hot_pixel_dark_current_e_per_s=500.0)
+    p3 = fixed_pattern(m3, SHAPE)
+    dark = dark_current_map(m3, p3, hot_pixels=True)
+    assert p3.hot.mean() == pytest.approx(0.01, rel=0.1) and np.all(dark[p3.hot] == 500.0)
+    assert dark_current_map(m3, p3, hot_pixels=False) == 10.0
     # Spatial variance of a flat field grows as (prnu * mu)^2 on top of shot noise.
     m2 = _model(prnu=0.02, stages=Stages(read_noise=False, adc=False))
     f = expose(np.full(SHAPE, 1e4), 1.0, m2, np.random.default_rng(4)).electrons

@@ -44,10 +44,12 @@ class DetectorModel:
 
 @dataclass(frozen=True)
 class FixedPattern:
-    """Per-pixel fixed patterns of one sensor: gain (PRNU) and dark current."""
+    """Per-pixel fixed patterns of one sensor: gain (PRNU), dark current
+    (DSNU) and the hot-pixel mask."""
 
     gain: np.ndarray
     dark_e_per_s: np.ndarray
+    hot: np.ndarray
 
 
 def fixed_pattern(model: DetectorModel, shape: tuple[int, int]) -> FixedPattern:
@@ -58,10 +60,18 @@ def fixed_pattern(model: DetectorModel, shape: tuple[int, int]) -> FixedPattern:
     gain = 1.0 + model.prnu * rng.standard_normal(shape) if model.prnu else np.ones(shape)
     dark = model.dark_current_e_per_s * (1.0 + model.dsnu * rng.standard_normal(shape)) if model.dsnu else \
         np.full(shape, model.dark_current_e_per_s)
-    if model.hot_pixel_fraction:
-        hot = rng.random(shape) < model.hot_pixel_fraction
-        dark = np.where(hot, model.hot_pixel_dark_current_e_per_s, dark)
-    return FixedPattern(np.clip(gain, 0.0, None), np.clip(dark, 0.0, None))
+    hot = rng.random(shape) < model.hot_pixel_fraction if model.hot_pixel_fraction else np.zeros(shape, bool)
+    return FixedPattern(np.clip(gain, 0.0, None), np.clip(dark, 0.0, None), hot)
+
+
+def dark_current_map(model: DetectorModel, pattern: FixedPattern, hot_pixels: bool):
+    """Dark current per pixel [e-/s]: DSNU map, hot pixels at their own
+    rate when that stage is on; a scalar when the sensor is uniform."""
+    with_hot = hot_pixels and pattern.hot.any()
+    if not model.dsnu and not with_hot:
+        return model.dark_current_e_per_s
+    dark = pattern.dark_e_per_s
+    return np.where(pattern.hot, model.hot_pixel_dark_current_e_per_s, dark) if with_hot else dark
 
 
 # --------------------------------------------------------------------------- stages
@@ -80,7 +90,7 @@ def shot_noise(mean_e: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """Shot noise: Poisson with the mean charge. Photo-electrons and dark
     electrons are drawn together -- a sum of independent Poisson variables
     is Poisson with the summed mean -- one draw per pixel."""
-    return rng.poisson(mean_e).astype(np.float64)
+    return rng.poisson(mean_e)
 
 
 def bloom_columns(charge_e: np.ndarray, full_well_e: float, max_iterations: int = 10_000) -> tuple[np.ndarray, float]:
@@ -90,11 +100,11 @@ def bloom_columns(charge_e: np.ndarray, full_well_e: float, max_iterations: int 
     repeatedly, until no pixel holds more than the full well. Charge is
     conserved except what spills off the top or bottom of the array,
     which is returned as the second value [e-]."""
+    cols = np.flatnonzero((charge_e > full_well_e).any(axis=0))
+    if cols.size == 0:
+        return charge_e, 0.0
     q = np.array(charge_e, np.float64)
     lost = 0.0
-    cols = np.flatnonzero((q > full_well_e).any(axis=0))
-    if cols.size == 0:
-        return q, 0.0
     sub = q[:, cols]
     for _ in range(max_iterations):
         excess = np.clip(sub - full_well_e, 0.0, None)
@@ -142,10 +152,9 @@ def expose(rate_e_per_s: np.ndarray, exposure_s: float, model: DetectorModel, rn
         raise ValueError(f"exposure_s must be >= 0 (got {exposure_s})")
     st = model.stages
     pattern = pattern or fixed_pattern(model, np.shape(rate_e_per_s))
-    q = photo_electrons_mean(rate_e_per_s, exposure_s, pattern.gain if st.prnu else None)
+    q = photo_electrons_mean(rate_e_per_s, exposure_s, pattern.gain if (st.prnu and model.prnu) else None)
     if st.dark_current:
-        dark = pattern.dark_e_per_s if st.hot_pixels else np.full(q.shape, model.dark_current_e_per_s)
-        q = q + dark_charge_mean(dark, exposure_s)
+        q += dark_charge_mean(dark_current_map(model, pattern, st.hot_pixels), exposure_s)
     if st.photon_shot_noise:
         q = shot_noise(q, rng)
     lost = 0.0
@@ -157,7 +166,7 @@ def expose(rate_e_per_s: np.ndarray, exposure_s: float, model: DetectorModel, rn
             q = np.minimum(q, model.full_well_e)
     electrons = q
     if st.read_noise:
-        q = read_noise(q, model.read_noise_e, rng)
+        q = read_noise(q, model.read_noise_e, rng)  # a new array: ``electrons`` keeps the charge
     y = to_dn(q, model.gain_dn_per_e, model.black_offset_dn)
     dn = adc(y, model.adc_bits) if st.adc else y
     return Frame(dn, electrons, exposure_s, lost)
