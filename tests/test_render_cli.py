@@ -101,3 +101,36 @@ def test_pose_update_in_place_equals_a_fresh_build():
         # Float32 pose round-off moves a few dot-edge samples: 0.5 % per pixel.
         np.testing.assert_allclose(a.images[k], b.images[k], rtol=5e-3, atol=1e-3 * b.images[k].max())
         assert a.images[k].sum() == pytest.approx(b.images[k].sum(), rel=2e-3)
+
+
+def test_scalar_fallback_renders_the_same_physics(tmp_path):
+    """Without libLLVM slsim falls back to scalar_spectral: the same scene
+    renders there too, to the same Sun pass (1 %) and the same dot truth."""
+    import os
+
+    from slsim.render.outputs import read_passes_exr
+
+    scene = tmp_path / "tiny.yaml"
+    scene.write_text(f"""extends: {SCENES / 'bumper_day_1p2m.yaml'}
+camera:
+  sensor: {{width_px: 64, height_px: 48}}
+  lens: {{focal_length_mm: 0.1734}}
+world: {{seed: 0, terrain_mesh: null, rocks: [], rock_field: {{density_per_m2: 0}}}}
+render: {{window_px: 4, laser_spp: 16, window_spp: 16}}
+""")
+    outs = {}
+    for variant in ("scalar_spectral", None):
+        env = dict(os.environ)
+        env.pop("SLSIM_VARIANT", None)
+        if variant:
+            env["SLSIM_VARIANT"] = variant
+        out = tmp_path / (variant or "default")
+        proc = subprocess.run([sys.executable, "-m", "slsim.cli", "render", str(scene), "-o", str(out)],
+                              capture_output=True, text=True, env=env)
+        assert proc.returncode == 0, proc.stderr
+        outs[variant] = (read_passes_exr(out / "passes.exr"), json.loads((out / "scene.json").read_text()))
+    (scalar, s_rec), (default, d_rec) = outs["scalar_spectral"], outs[None]
+    assert s_rec["variant"] == "scalar_spectral"
+    assert scalar["sun"].sum() == pytest.approx(default["sun"].sum(), rel=0.01)
+    np.testing.assert_allclose(s_rec["dots"]["laser_laser"]["pixel_uv"], d_rec["dots"]["laser_laser"]["pixel_uv"],
+                               atol=1e-3)

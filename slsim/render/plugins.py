@@ -28,6 +28,7 @@ def register() -> None:
         return
     import drjit as dr
     import mitsuba as mi
+    import numpy as np
 
     from slsim.photometry import MCEWEN_COEFFICIENTS
 
@@ -91,24 +92,40 @@ def register() -> None:
         def to_string(self):
             return f"PhotometricBSDF[lunar={self.lunar}]"
 
+    jit = dr.is_jit_v(mi.Float)
+
     class GaussianBeams(mi.Emitter):
         def __init__(self, props):
             mi.Emitter.__init__(self, props)
             self.m_flags = mi.EmitterFlags.DeltaDirection
             self.count = int(props.get("count"))
-            parse = lambda key: [float(v) for v in str(props.get(key)).split(",")]  # noqa: E731
-            self.origins = mi.Point3f(*[mi.Float(parse("origins")[i::3]) for i in range(3)])
-            self.directions = mi.Vector3f(*[mi.Float(parse("directions")[i::3]) for i in range(3)])
-            self.axis_u = mi.Vector3f(*[mi.Float(parse("axis_u")[i::3]) for i in range(3)])
-            self.powers = mi.Float(parse("powers_w"))
+            parse = lambda key: np.array([float(v) for v in str(props.get(key)).split(",")])  # noqa: E731
             self.waist_x = float(props.get("waist_x_m"))
             self.waist_y = float(props.get("waist_y_m"))
             self.divergence = float(props.get("divergence_rad"))
+            self.set_beams(parse("origins").reshape(-1, 3), parse("directions").reshape(-1, 3),
+                           parse("axis_u").reshape(-1, 3), parse("powers_w"))
+
+        def set_beams(self, origins, directions, axis_u, powers_w):
+            """New beam geometry (a new pose): JIT variants keep them as
+            arrays gathered in the kernel, so no recompilation follows."""
+            self._np = (np.asarray(origins, float), np.asarray(directions, float), np.asarray(axis_u, float),
+                        np.asarray(powers_w, float))
+            if jit:
+                col = lambda a, i: mi.Float(np.ascontiguousarray(a[:, i], np.float32))  # noqa: E731
+                self.origins = mi.Point3f(*[col(self._np[0], i) for i in range(3)])
+                self.directions = mi.Vector3f(*[col(self._np[1], i) for i in range(3)])
+                self.axis_u = mi.Vector3f(*[col(self._np[2], i) for i in range(3)])
+                self.powers = mi.Float(np.asarray(self._np[3], np.float32))
 
         def _beam(self, k):
-            g = lambda v: mi.Vector3f(dr.gather(mi.Float, v.x, k), dr.gather(mi.Float, v.y, k),  # noqa: E731
-                                      dr.gather(mi.Float, v.z, k))
-            return g(self.origins), g(self.directions), g(self.axis_u), dr.gather(mi.Float, self.powers, k)
+            if not jit:  # scalar variants: plain numbers
+                o, d, u, p = (a[k] for a in self._np)
+                return mi.Point3f(*o), mi.Vector3f(*d), mi.Vector3f(*u), mi.Float(p)
+            idx = mi.UInt32(k)
+            g = lambda v: mi.Vector3f(dr.gather(mi.Float, v.x, idx), dr.gather(mi.Float, v.y, idx),  # noqa: E731
+                                      dr.gather(mi.Float, v.z, idx))
+            return g(self.origins), g(self.directions), g(self.axis_u), dr.gather(mi.Float, self.powers, idx)
 
         def sample_direction(self, it, sample, active=True):
             best_r2 = mi.Float(dr.inf)
@@ -116,7 +133,7 @@ def register() -> None:
             best_t = mi.Float(0.0)
             best_d = mi.Vector3f(0.0, 0.0, 1.0)
             for k in range(self.count):
-                o, d, u, power = self._beam(mi.UInt32(k))
+                o, d, u, power = self._beam(k)
                 v = dr.cross(d, u)
                 rel = it.p - o
                 t = dr.dot(rel, d)
@@ -139,7 +156,7 @@ def register() -> None:
             ds.delta = mi.Bool(True)
             ds.d = -best_d
             ds.dist = best_t
-            ds.emitter = mi.EmitterPtr(self)
+            ds.emitter = mi.EmitterPtr(self) if jit else self
             return ds, mi.Spectrum(dr.select(active & (best_t > 0), best_e, 0.0))
 
         def pdf_direction(self, it, ds, active=True):
@@ -161,11 +178,7 @@ def register() -> None:
             return mi.ScalarBoundingBox3f()
 
         def traverse(self, callback):
-            mi.Emitter.traverse(self, callback)  # sampling_weight
-            callback.put("origins", self.origins, mi.ParamFlags.NonDifferentiable)
-            callback.put("directions", self.directions, mi.ParamFlags.NonDifferentiable)
-            callback.put("axis_u", self.axis_u, mi.ParamFlags.NonDifferentiable)
-            callback.put("powers_w", self.powers, mi.ParamFlags.NonDifferentiable)
+            mi.Emitter.traverse(self, callback)  # sampling_weight; beams move by set_beams()
 
         def parameters_changed(self, keys):
             mi.Emitter.parameters_changed(self, keys)

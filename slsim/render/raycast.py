@@ -30,8 +30,14 @@ class DotTruth:
 
 
 def _intersect(scene, origins: np.ndarray, directions: np.ndarray):
+    import drjit as dr
     import mitsuba as mi
 
+    if not dr.is_jit_v(mi.Float):  # scalar variants trace one ray at a time
+        hits = [scene.ray_intersect(mi.Ray3f(mi.Point3f(*map(float, o)), mi.Vector3f(*map(float, d))))
+                for o, d in zip(origins, directions)]
+        valid = np.array([bool(h.is_valid()) for h in hits])
+        return valid, np.where(valid, [float(h.t) for h in hits], np.nan)
     ray = mi.Ray3f(mi.Point3f(*[mi.Float(origins[:, i].astype(np.float32)) for i in range(3)]),
                    mi.Vector3f(*[mi.Float(directions[:, i].astype(np.float32)) for i in range(3)]))
     si = scene.ray_intersect(ray)

@@ -187,6 +187,7 @@ class RenderScene:
         self.scene = mi.load_dict(d)
         self.params = mi.traverse(self.scene)
         self._sensors = {sen.id(): sen for sen in self.scene.sensors()}
+        self._beam_emitters = {e.id(): e for e in self.scene.emitters() if e.id() in self.projectors}
         # Camera rays that escape the scene see the sky only in the sky pass:
         # every other pass hides directly visible emitters (whose spectrum
         # would otherwise be weighted by that pass's SRF).
@@ -297,8 +298,9 @@ class RenderScene:
         mesh = mi.Mesh(body.name, len(m.vertices), len(m.faces), has_vertex_normals=False,
                        has_vertex_texcoords=False)
         params = mi.traverse(mesh)
-        params["vertex_positions"] = mi.Float(np.asarray(m.vertices, np.float32).ravel())
-        params["faces"] = mi.UInt32(np.asarray(m.faces, np.uint32).ravel())
+        # The buffers' own types: JIT arrays, or dynamic arrays in scalar variants.
+        params["vertex_positions"] = type(params["vertex_positions"])(np.asarray(m.vertices, np.float32).ravel())
+        params["faces"] = type(params["faces"])(np.asarray(m.faces, np.uint32).ravel())
         params.update()
         albedo = body.albedo
         refl = ({"type": "uniform", "value": float(albedo)} if isinstance(albedo, (int, float)) else
@@ -325,9 +327,7 @@ class RenderScene:
                 self.params[f"{sid}.to_world"] = tw
         for name, proj in self.projectors.items():
             st = beam_state(proj, pose, self.cfg.world.seed)
-            self.params[f"{name}.origins"] = mi.Point3f(*[mi.Float(st.origins_m[:, i]) for i in range(3)])
-            self.params[f"{name}.directions"] = mi.Vector3f(*[mi.Float(st.directions[:, i]) for i in range(3)])
-            self.params[f"{name}.axis_u"] = mi.Vector3f(*[mi.Float(st.axis_u[:, i]) for i in range(3)])
+            self._beam_emitters[name].set_beams(st.origins_m, st.directions, st.axis_u, st.powers_w)
         if LEDS in self.groups:
             self.params[f"{LEDS}.to_world"] = self._leds_to_world(pose)
         self.params.update()
