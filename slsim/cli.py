@@ -134,6 +134,8 @@ def render(
     if spp is not None and not _is_power_of_4(spp):
         _fail(f"--spp: laser passes use a low-discrepancy sampler whose sample count must be a power of 4 "
               f"(got {spp})")
+    if out.exists() and not out.is_dir():
+        _fail(f"-o {out}: exists and is not a directory")
     cfg = _load(scene)
     from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
@@ -167,8 +169,8 @@ def expose(
     passes: Path = typer.Argument(..., metavar="PASSES", help="passes.exr written by `slsim render`.",
                                   show_default=False),
     scene: Path = typer.Option(..., "--scene", help="The scene the passes were rendered from.", show_default=False),
-    out: Path = typer.Option(..., "-o", "--out", help="DN frame to write (.png; 16-bit when the ADC has more "
-                             "than 8 bits).", show_default=False),
+    out: Path = typer.Option(..., "-o", "--out", help="DN frame to write (.png or .tif; 16-bit when the ADC "
+                             "has more than 8 bits).", show_default=False),
     exposure_s: Optional[float] = typer.Option(None, "--exposure-s", help="Fixed shutter [s] (default: the "
                                                "scene's detector.exposure_s, else auto-exposure)."),
     auto: bool = typer.Option(False, "--auto-exposure", help="Expose the laser frame to "
@@ -190,6 +192,10 @@ def expose(
         _fail("--exposure-s and --auto-exposure: give one or the other")
     if exposure_s is not None and exposure_s < 0:
         _fail(f"--exposure-s: must be >= 0 (got {exposure_s:g})")
+    from slsim.render.outputs import FRAME_FORMATS
+
+    if out.suffix.lower() not in FRAME_FORMATS:
+        _fail(f"-o {out}: frames are written as {', '.join(FRAME_FORMATS)} files")
     cfg = _load(scene)
     from slsim.camera.frames import PassError, expose_frames
     from slsim.render.outputs import read_passes_exr, write_dn_png, write_electrons_exr

@@ -53,6 +53,15 @@ def test_night_auto_exposure_puts_the_brightest_dots_near_230(rendered, tmp_path
     assert _expose(d / "passes.exr", "--scene", scene, "-o", tmp_path / "ref.png", "--auto-exposure",
                    "--reference").returncode == 0
     frame, peaks, bg = _dot_stats(tmp_path / "night.png", tmp_path / "ref.png", d / "scene.json")
+    # A 12-bit variant of the scene writes a 16-bit TIFF with the same exposure logic.
+    twelve = tmp_path / "twelve.yaml"
+    twelve.write_text(f"extends: {scene}\ncamera: {{sensor: {{adc_bits: 12}}, detector: "
+                      f"{{auto_exposure: {{target_dn: 3686}}}}}}\n")
+    assert _expose(d / "passes.exr", "--scene", twelve, "-o", tmp_path / "n12.tif", "--auto-exposure").returncode == 0
+    from slsim.render.outputs import read_dn_png
+
+    deep = read_dn_png(tmp_path / "n12.tif")
+    assert deep.dtype == np.uint16 and 3550 <= deep.max() <= 3830
     assert 222 <= frame.max() <= 238  # shot noise at 90 % of an 1e4 e- well: ~1 %
     assert 222 <= peaks.max() <= 238
     assert np.all(bg < 2)  # no ambient light at night
@@ -88,7 +97,7 @@ def test_laser_scale_and_sun_off_recombine_passes(rendered, tmp_path):
     assert not np.array_equal(a.laser_on.dn, a.laser_off.dn)
 
 
-@pytest.mark.parametrize("case", ["missing_pass", "negative_exposure", "bad_bits"])
+@pytest.mark.parametrize("case", ["missing_pass", "negative_exposure", "bad_bits", "bad_format"])
 def test_expose_bad_input_exits_2_and_writes_nothing(rendered, tmp_path, case):
     d = rendered["bumper_night_1p2m"]
     scene = SCENES / "bumper_night_1p2m.yaml"
@@ -99,6 +108,10 @@ def test_expose_bad_input_exits_2_and_writes_nothing(rendered, tmp_path, case):
     elif case == "negative_exposure":
         proc = _expose(d / "passes.exr", "--scene", scene, "-o", out, "--exposure-s", "-0.1")
         problem = "--exposure-s"
+    elif case == "bad_format":
+        out = tmp_path / "frame.jpg"
+        proc = _expose(d / "passes.exr", "--scene", scene, "-o", out)
+        problem = ".png"
     else:
         bad = tmp_path / "bits.yaml"
         bad.write_text(f"extends: {scene}\ncamera: {{sensor: {{adc_bits: 20}}}}\n")

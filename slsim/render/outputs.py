@@ -92,16 +92,22 @@ def dots_record(passes: Passes) -> dict:
                    "hit_m": d.hit_m} for name, d in passes.dots.items()}
 
 
+FRAME_FORMATS = {".png": "PNG", ".tif": "TIFF", ".tiff": "TIFF"}
+
+
 def write_dn_png(path: Path, dn: np.ndarray, bits: int) -> None:
-    """DN frame as PNG: 8-bit for ADCs of up to 8 bits, else 16-bit
-    (codes stored as they are, not rescaled)."""
+    """DN frame as PNG or TIFF (by suffix): 8-bit for ADCs of up to 8 bits,
+    else 16-bit (codes stored as they are, not rescaled)."""
     from PIL import Image
 
+    fmt = FRAME_FORMATS.get(Path(path).suffix.lower())
+    if fmt is None:
+        raise ValueError(f"{path}: frames are written as {', '.join(FRAME_FORMATS)}")
     if bits <= 8:
         img = Image.fromarray(dn.astype(np.uint8), mode="L")
     else:
         img = Image.fromarray(dn.astype(np.uint16))
-    _atomic(Path(path), lambda p: img.save(p, format="PNG"))
+    _atomic(Path(path), lambda p: img.save(p, format=fmt))
 
 
 def read_dn_png(path: Path) -> np.ndarray:
