@@ -28,7 +28,7 @@ class Passes:
 
 
 def _pass_seed(seed: int, group_index: int, window_index: int = 0) -> int:
-    # Distinct, reproducible seeds per pass and per laser window.
+    # Distinct, reproducible seeds per pass (frame: 0, its windows: 1).
     return (seed * 1_000_003 + group_index * 10_007 + window_index) % (2**31 - 1)
 
 
@@ -65,9 +65,10 @@ def render_passes(rs: RenderScene, spp: int | None = None, seed: int | None = No
     Each group is rendered over the full frame (ambient light; lasers only
     with ``render.laser_full_frame``) and in windows pasted over it: an
     ambient pass around every ray-cast dot of every projector, a laser pass
-    around its own dots (its light is nowhere else). ``spp`` overrides every sample count of the
-    scene's ``render`` section (a power of 4, for the windows' ldsampler).
-    ``progress`` is an optional callable(name) called per pass.
+    around its own dots (its light is nowhere else). ``spp`` overrides
+    every sample count of the scene's ``render`` section (a power of 4, for
+    the windows' ldsampler). ``progress`` is an optional callable(name)
+    called per pass.
     """
     from slsim.render.distortion import apply_distortion
 
