@@ -87,7 +87,9 @@ def design(scene: Path = SceneArg, as_json: bool = JsonOpt) -> None:
 
 
 @app.command()
-def budget(scene: Path = SceneArg, as_json: bool = JsonOpt) -> None:
+def budget(scene: Path = SceneArg, as_json: bool = JsonOpt,
+           plot: Optional[Path] = typer.Option(None, "--plot", help="Also save a PNG of the spectra: light "
+                                               "on the target per source, and the camera's response.")) -> None:
     """Radiometric and noise budget of the centre dot pixel (seed 001 Sec II).
 
     Photo-electron rates per source (Sun, laser, LED bank, dark current),
@@ -97,11 +99,18 @@ def budget(scene: Path = SceneArg, as_json: bool = JsonOpt) -> None:
     from slsim.design import budget as run_budget
     from slsim.report_tables import budget_table
 
-    result = run_budget(_load(scene))
+    cfg = _load(scene)
+    result = run_budget(cfg)
     if as_json:
         _print_json(result.to_dict())
     else:
         budget_table(result)
+    if plot is not None:
+        from slsim.design.plots import plot_budget
+
+        plot_budget(cfg, plot)
+        if not as_json:
+            typer.echo(f"wrote {plot}")
 
 
 @app.command()

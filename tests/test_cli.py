@@ -68,3 +68,10 @@ def test_import_is_light():
             "print(heavy)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_budget_plot_is_written(tmp_path):
+    out = tmp_path / "budget.png"
+    result = runner.invoke(app, ["budget", str(SCENES / "pixl_sparse.yaml"), "--plot", str(out)])
+    assert result.exit_code == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 10_000
