@@ -69,7 +69,7 @@ hazard:
   contrast_threshold: 2.0
 
 world:
-  seed: 1
+  seed: 2
   terrain_mesh:
     # Covers the camera's whole view at 1.2 m (corners reach 2.6 m ahead).
     size_x_m: 3.6

@@ -159,3 +159,25 @@ def test_image_space_blur_agrees_with_subframe_integration():
         cb = ndimage.center_of_mass(smeared * reg)
         assert math.dist(ca, cb) < 0.3
         assert (smeared * reg).sum() == pytest.approx((sub * reg).sum(), rel=0.02)
+
+
+@pytest.mark.parametrize("name", ["bumper_night_1p2m", "bumper_day_1p2m"])
+def test_shipped_bumper_scene_shows_eleven_dots_where_the_raycast_puts_them(rendered, name):
+    """Issue acceptance: the rendered laser pass of the shipped scene (gravel,
+    craters, rocks) shows 11 separate dots at the ray-cast positions."""
+    import json
+
+    from slsim.render.outputs import read_passes_exr
+
+    d = rendered[name]
+    dots = json.loads((d / "scene.json").read_text())["dots"]["laser_laser"]
+    laser = read_passes_exr(d / "passes.exr")["laser_laser"]
+    assert sum(dots["visible"]) == 11
+    yy, xx = np.mgrid[0:12, 0:12] + 0.5
+    for u, v in dots["pixel_uv"]:
+        x0, y0 = int(u) - 6, int(v) - 6
+        tile = laser[y0:y0 + 12, x0:x0 + 12]
+        cu, cv = (tile * xx).sum() / tile.sum() + x0, (tile * yy).sum() / tile.sum() + y0
+        assert math.hypot(cu - u, cv - v) < 0.3
+    us = np.sort(np.array(dots["pixel_uv"])[:, 0])
+    assert np.all(np.diff(us) > 12)
