@@ -83,8 +83,8 @@ world:
     gravel: {pebbles_per_m2: 5000, diameter_m: 0.009, height_m: 0.003, albedo_log_sigma: 0.3}
   rocks:
     - {rock_class: large_angular, position_m: [0.25, 0.75], size_m: 0.30, albedo: 0.18, yaw_deg: 20}
-    - {rock_class: ejecta_block, position_m: [-0.55, 1.1], size_m: 0.25, albedo: 0.30, yaw_deg: 65}
-    - {rock_class: small_angular, position_m: [0.7, 0.45], size_m: 0.12, albedo: 0.10}
+    - {rock_class: ejecta_block, position_m: [-0.55, 1.1], size_m: 0.25, albedo: rock_bright_33pct, yaw_deg: 65}
+    - {rock_class: small_angular, position_m: [0.7, 0.45], size_m: 0.12, albedo: rock_dark_10pct}
     - {rock_class: aggregate, position_m: [-0.2, 1.5], size_m: 0.35, albedo: 0.22}
   rock_field: {density_per_m2: 0.6, min_size_m: 0.04, max_size_m: 0.2, sfd_exponent: 2.5}
 

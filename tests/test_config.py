@@ -76,6 +76,9 @@ BAD_CASES = {
     "bad_spectrum": (BASE.replace("power_w: POWER", "power_w: 0.05").replace("qe_icx267", "qe_nonesuch"),
                      "camera.sensor.quantum_efficiency", "unknown spectrum"),
     "bad_yaml": (BASE.replace("power_w: POWER", "power_w: [0.05"), "line", "invalid YAML"),
+    "bad_rock_spectrum": (BASE.replace("power_w: POWER", "power_w: 0.05")
+                          + "world: {rocks: [{rock_class: small_angular, position_m: [0, 1], size_m: 0.1, "
+                            "albedo: rock_unobtainium}]}\n", "world.rocks[0].albedo", "unknown spectrum"),
     "impossible_range": (BASE.replace("power_w: POWER", "power_w: 0.05")
                          + "world: {rock_field: {min_size_m: 0.5, max_size_m: 0.1}}\n",
                          "world.rock_field", "min_size_m must be smaller than max_size_m"),

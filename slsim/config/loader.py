@@ -213,10 +213,15 @@ def _check_spectra(raw: dict, origin: dict, shown: str) -> None:
     from slsim.spectral import SpectrumError, load_curve
 
     problems = []
-    for loc in SPECTRUM_FIELDS:
+    rocks = (raw.get("world") or {}).get("rocks") or []
+    rock_fields = tuple(("world", "rocks", i, "albedo") for i in range(len(rocks)) if isinstance(rocks, list))
+    for loc in SPECTRUM_FIELDS + rock_fields:
         node: Any = raw
         for part in loc:
-            node = node.get(part) if isinstance(node, dict) else None
+            if isinstance(part, int):
+                node = node[part] if isinstance(node, list) and part < len(node) else None
+            else:
+                node = node.get(part) if isinstance(node, dict) else None
         if isinstance(node, str):
             try:
                 load_curve(node)

@@ -374,7 +374,8 @@ class PlacedRock(Strict):
     rock_class: RockClass
     position_m: tuple[float, float]
     size_m: Positive
-    albedo: Annotated[float, Field(gt=0, le=1)] = 0.2
+    #: A number (flat) or a curve name, e.g. ``rock_bright_33pct``.
+    albedo: SpectrumRef = 0.2
     yaw_deg: float = 0.0
     #: Fraction of the rock's height buried below the local ground.
     burial: Annotated[float, Field(ge=0, lt=1)] = 0.2
