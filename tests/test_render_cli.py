@@ -134,3 +134,30 @@ render: {{window_px: 4, laser_spp: 16, window_spp: 16}}
     assert scalar["sun"].sum() == pytest.approx(default["sun"].sum(), rel=0.01)
     np.testing.assert_allclose(s_rec["dots"]["laser_laser"]["pixel_uv"], d_rec["dots"]["laser_laser"]["pixel_uv"],
                                atol=1e-3)
+
+
+def test_sun_moves_in_place_like_a_fresh_build():
+    from slsim.config import load_scene
+    from slsim.config.models import Scene
+    from slsim.render.scene import RenderScene
+    from slsim.world import build_world
+
+    raw = load_scene(SCENES / "lunar_polar_day.yaml").model_dump()
+    raw["world"] = {"seed": 0, "rocks": [{"rock_class": "ejecta_block", "position_m": [0.0, 0.6], "size_m": 0.2}]}
+    raw["camera"]["sensor"].update(width_px=96, height_px=72)
+    raw["camera"]["lens"]["focal_length_mm"] = 3.5 * 96 / 1292
+    low = Scene.model_validate(raw)
+    raw["environment"]["sun"].update(elevation_deg=30.0, azimuth_deg=200.0)
+    high = Scene.model_validate(raw)
+    moved = RenderScene(low, build_world(low))
+    moved.render_group("sun", seed=1)
+    moved.set_sun(30.0, 200.0)
+    a = moved.render_group("sun", seed=1)
+    b = RenderScene(high, build_world(high)).render_group("sun", seed=1)
+    np.testing.assert_allclose(a, b, rtol=1e-3, atol=1e-4 * b.max())
+    day = load_scene(SCENES / "bumper_day_1p2m.yaml").model_dump()
+    day["world"] = {"seed": 0}
+    day["camera"]["sensor"].update(width_px=32, height_px=24)
+    earth = RenderScene(Scene.model_validate(day), build_world(Scene.model_validate(day)))
+    with pytest.raises(ValueError, match="SPECTRL2"):
+        earth.set_sun(10.0, 0.0)

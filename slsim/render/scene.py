@@ -332,6 +332,29 @@ class RenderScene:
             self.params[f"{LEDS}.to_world"] = self._leds_to_world(pose)
         self.params.update()
 
+    def set_sun(self, elevation_deg: float, azimuth_deg: float) -> None:
+        """Move the Sun without recompiling (angles as in the scene's ``Sun``).
+
+        Exact where the Sun's spectrum does not depend on its elevation
+        (blackbody, ASTM G173 AM0 or a fixed tabulated spectrum); a
+        SPECTRL2 Sun changes colour with elevation, which lives in the
+        pass's SRF, so it needs a new scene.
+        """
+        import mitsuba as mi
+
+        sun = self.cfg.environment.sun
+        if sun is None or SUN not in self.groups:
+            raise ValueError(f"{self.cfg.name}: has no Sun to move")
+        if sun.spectrum == "spectrl2":
+            raise ValueError(f"{self.cfg.name}: a SPECTRL2 Sun's spectrum depends on its elevation; "
+                             f"build a new scene for a new elevation")
+        self.cfg = self.cfg.model_copy(update={"environment": self.cfg.environment.model_copy(
+            update={"sun": sun.model_copy(update={"elevation_deg": elevation_deg, "azimuth_deg": azimuth_deg})})})
+        d = -sun_direction(self.cfg)
+        self.params[f"{SUN}.to_world"] = mi.ScalarTransform4f().look_at(
+            origin=[0, 0, 0], target=d.tolist(), up=[0, 0, 1] if abs(d[2]) < 0.999 else [0, 1, 0])
+        self.params.update()
+
     def _activate(self, group: str) -> None:
         if self._active == group:
             return
