@@ -345,3 +345,48 @@ def test_noise_bar_by_day_on_gravel_under_a_low_sun():
     exposure = scene.camera.sensor.full_well_e / mean[core].max()
     shot = np.sqrt(mean[core] * exposure) / exposure
     assert n >= 9 and np.all(std[core] < 0.3 * shot)
+
+
+def _srf_integral(scene, spectrum_nm_values):
+    from slsim.design import radiometry as rad
+    from slsim.render.response import BROADBAND_NM, broadband_srf
+
+    wl, srf = broadband_srf(scene, spectrum_nm_values)
+    return rad.integrate(srf, wl)
+
+
+def test_led_pass_on_axis_matches_inverse_square_law():
+    """PIXL LED bank (40 x 1.8 mW/sr, 20 mm): the centre pixel of a flat
+    0.25-albedo target sees E = N I cos(i) / d^2 (i = 37 deg, the target's
+    tilt from the bank's axis), times rho/pi, etendue and the LED SRF."""
+    _variant_ok()
+    from slsim.design import radiometry as rad
+    from slsim.render.response import BROADBAND_NM
+    from slsim.spectral import load_curve
+
+    scene = _small(_scene("pixl_dense", **{"world.target": {"kind": "plane"}, "leds.enabled": True}), 64, 48,
+                   focal_mm=12.0 * 64 / 752)
+    rs = _build(scene)
+    img = rs.render_group("leds", spp=64, seed=0)
+    leds = scene.leds
+    rel = load_curve(leds.spectrum)(BROADBAND_NM)
+    cos_i = math.cos(math.radians(scene.terrain.slope_deg))
+    e = leds.count * leds.radiant_intensity_w_per_sr * cos_i / leds.distance_m**2
+    expected = rs.etendue * 0.25 / math.pi * e * _srf_integral(scene, rel / rad.integrate(rel, BROADBAND_NM))
+    centre = img[23:25, 31:33].mean()
+    assert centre == pytest.approx(expected, rel=0.03)
+
+
+def test_sky_pass_on_flat_ground_is_the_diffuse_irradiance():
+    """An isotropic sky of radiance E_dh / pi lights flat Lambertian ground
+    with E_dh: every pixel sees rho E_dh / pi (x etendue, SRF, cos^4)."""
+    _variant_ok()
+    from slsim.design import sources
+    from slsim.render.response import BROADBAND_NM
+
+    scene = _small(_scene("bumper_day_1p2m"), 48, 36)
+    rs = _build(scene)
+    img = rs.render_group("sky", spp=256, seed=0)
+    e_dh = sources.solar_spectra(scene).diffuse_horizontal(BROADBAND_NM)
+    expected = rs.etendue * 0.08 / math.pi * _srf_integral(scene, e_dh) * rs.falloff
+    assert np.median(img / expected) == pytest.approx(1.0, rel=0.02)
