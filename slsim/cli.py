@@ -118,13 +118,14 @@ def render(
     scene: Path = SceneArg,
     out: Path = typer.Option(..., "-o", "--out", help="Output directory (created if needed).", show_default=False),
     spp: Optional[int] = typer.Option(None, "--spp", min=1, help="Samples per pixel for every pass "
-                                      "(default: the scene's render section; laser passes need a power of 4)."),
+                                      "(default: the scene's render section); a power of 4, as the dot "
+                                      "windows use a low-discrepancy sampler."),
     seed: Optional[int] = typer.Option(None, "--seed", min=0, help="Random seed (default: the scene's)."),
     quality: Optional[str] = typer.Option(None, "--quality", help="fast (direct light) or full (interreflections)."),
     expose_now: bool = typer.Option(False, "--expose", help="Also expose laser-on and laser-off frames "
                                     "(OUT/frame.png, OUT/reference.png) with the scene's detector."),
     motion_exposure_s: Optional[float] = typer.Option(None, "--motion-blur-s", min=0.0, help="Integrate the "
-                                                      "passes over this exposure while the rover drives at "
+                                                      "passes over this exposure (seconds) while the rover drives at "
                                                       "traverse.speed_m_per_s (motion blur)."),
     motion_method: str = typer.Option("subframes", "--motion-method", help="subframes (exact: sub-frame "
                                       "renders) or image (image-space smear, faster)."),
@@ -141,8 +142,7 @@ def render(
     if motion_method not in ("subframes", "image"):
         _fail(f"--motion-method: must be 'subframes' or 'image' (got {motion_method!r})")
     if spp is not None and not _is_power_of_4(spp):
-        _fail(f"--spp: laser passes use a low-discrepancy sampler whose sample count must be a power of 4 "
-              f"(got {spp})")
+        _fail(f"--spp: must be a power of 4 (the dot windows use a low-discrepancy sampler; got {spp})")
     if out.exists() and not out.is_dir():
         _fail(f"-o {out}: exists and is not a directory")
     cfg = _load(scene)
@@ -180,7 +180,7 @@ def expose(
     scene: Path = typer.Option(..., "--scene", help="The scene the passes were rendered from.", show_default=False),
     out: Path = typer.Option(..., "-o", "--out", help="DN frame to write (.png or .tif; 16-bit when the ADC "
                              "has more than 8 bits).", show_default=False),
-    exposure_s: Optional[float] = typer.Option(None, "--exposure-s", help="Fixed shutter [s] (default: the "
+    exposure_s: Optional[float] = typer.Option(None, "--exposure-s", help="Fixed shutter in seconds (default: the "
                                                "scene's detector.exposure_s, else auto-exposure)."),
     auto: bool = typer.Option(False, "--auto-exposure", help="Expose the laser frame to "
                               "detector.auto_exposure.target_dn (seed 000: dots at 230 of 255)."),
