@@ -58,7 +58,7 @@ def render_to_directory(scene: Scene, out_dir: Path, spp: int | None = None, see
 
         seed_ = scene.render.seed if seed is None else seed
         if motion_method == "subframes":
-            passes = render_subframes(rs, motion_exposure_s, speed, subframes, seed_, quality)
+            passes = render_subframes(rs, motion_exposure_s, speed, subframes, seed_, quality, spp)
         else:
             rs.set_pose(translated_pose(rs.pose, speed * motion_exposure_s / 2, scene.rig.yaw_deg))
             passes = smear_image_space(rs, render_passes(rs, spp=spp, seed=seed_, quality=quality),

@@ -38,7 +38,7 @@ def translated_pose(pose: RigPose, displacement_m: float, yaw_deg: float = 0.0) 
 
 
 def render_subframes(rs: RenderScene, exposure_s: float, speed_m_per_s: float, subframes: int = 8,
-                     seed: int = 0, quality: str | None = None) -> Passes:
+                     seed: int = 0, quality: str | None = None, spp: int | None = None) -> Passes:
     """Passes integrated over the exposure by sub-frame rendering."""
     start = rs.pose
     total: dict[str, np.ndarray] = {}
@@ -46,7 +46,7 @@ def render_subframes(rs: RenderScene, exposure_s: float, speed_m_per_s: float, s
         for k in range(subframes):
             rs.set_pose(translated_pose(start, speed_m_per_s * exposure_s * (k + 0.5) / subframes,
                                         rs.cfg.rig.yaw_deg))
-            p = render_passes(rs, seed=seed * 997 + k, quality=quality)
+            p = render_passes(rs, spp=spp, seed=seed * 997 + k, quality=quality)
             for name, img in p.images.items():
                 total[name] = total.get(name, 0.0) + img.astype(np.float64) / subframes
     finally:
