@@ -15,18 +15,21 @@ from benchmarks.harness import Result, best_of, case
 def budget_vs_numpy() -> Result:
     from slsim.config import load_scene
     from slsim.design import budget, design
-    from slsim.design import radiometry as rad
+    from slsim.physics import radiometry as rad
     from slsim.design import sources
+    from slsim.physics.optics import CameraModel
+    from slsim.physics.response import camera_response
+    from slsim.physics.sunlight import solar_spectra, sun_direction
 
     scene = load_scene("scenes/pixl_sparse.yaml")
     budget(scene)  # warm caches (curve files, colour import)
 
     wl = rad.BROADBAND_GRID_NM
-    resp = sources.camera_response(scene)
-    e_sun = sources.solar_spectra(scene).direct_normal(wl)
+    resp = camera_response(scene)
+    e_sun = solar_spectra(scene).direct_normal(wl)
     srf = resp.electrons_per_joule(wl)
     albedo = 0.25
-    etendue = sources.etendue_m2_sr(scene)
+    etendue = CameraModel.from_scene(scene).etendue_m2_sr()
     lwl = rad.line_grid_nm(832.0, 3.0)
     g = rad.gaussian_line_shape_per_nm(lwl, 832.0, 3.0)
     lsrf = resp.electrons_per_joule(lwl)

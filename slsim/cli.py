@@ -97,8 +97,14 @@ def budget(scene: Path = SceneArg, as_json: bool = JsonOpt,
     noise at that exposure and the resulting SNR.
     """
     from slsim.design import budget as run_budget
+    from slsim.products.atomic import OutputError, check_output_file
     from slsim.report_tables import budget_table
 
+    if plot is not None:
+        try:
+            check_output_file(plot, (".png",), "--plot")
+        except OutputError as exc:
+            _fail(str(exc))
     cfg = _load(scene)
     result = run_budget(cfg)
     if as_json:
@@ -116,15 +122,16 @@ def budget(scene: Path = SceneArg, as_json: bool = JsonOpt,
 @app.command()
 def render(
     scene: Path = SceneArg,
-    out: Path = typer.Option(..., "-o", "--out", help="Output directory (created if needed).", show_default=False),
-    spp: Optional[int] = typer.Option(None, "--spp", min=1, help="Samples per pixel for every pass "
+    out: Path = typer.Option(..., "-o", "--out", help="Output directory (created if needed; an earlier "
+                             "slsim output there is replaced whole).", show_default=False),
+    spp: Optional[int] = typer.Option(None, "--spp", help="Samples per pixel for every pass "
                                       "(default: the scene's render section); a power of 4, as the dot "
                                       "windows use a low-discrepancy sampler."),
-    seed: Optional[int] = typer.Option(None, "--seed", min=0, help="Random seed (default: the scene's)."),
+    seed: Optional[int] = typer.Option(None, "--seed", help="Random seed, 0 to 2^31 - 2 (default: the scene's)."),
     quality: Optional[str] = typer.Option(None, "--quality", help="fast (direct light) or full (interreflections)."),
     expose_now: bool = typer.Option(False, "--expose", help="Also expose laser-on and laser-off frames "
                                     "(OUT/frame.png, OUT/reference.png) with the scene's detector."),
-    motion_exposure_s: Optional[float] = typer.Option(None, "--motion-blur-s", min=0.0, help="Integrate the "
+    motion_exposure_s: Optional[float] = typer.Option(None, "--motion-blur-s", help="Integrate the "
                                                       "passes over this exposure (seconds) while the rover drives at "
                                                       "traverse.speed_m_per_s (motion blur)."),
     motion_method: str = typer.Option("subframes", "--motion-method", help="subframes (exact: sub-frame "
@@ -135,42 +142,32 @@ def render(
     Writes OUT/passes.exr (one float32 channel per pass -- sun, sky,
     laser_<projector>, leds -- in photo-electrons per second per pixel),
     OUT/preview.png (tone-mapped; laser light in red) and OUT/scene.json
-    (resolved scene, package versions, variant, ray-cast dot positions).
+    (resolved scene, package versions, variant, ray-cast dot positions),
+    all committed together.
     """
-    if quality not in (None, "fast", "full"):
-        _fail(f"--quality: must be 'fast' or 'full' (got {quality!r})")
-    if motion_method not in ("subframes", "image"):
-        _fail(f"--motion-method: must be 'subframes' or 'image' (got {motion_method!r})")
-    if spp is not None and not _is_power_of_4(spp):
-        _fail(f"--spp: must be a power of 4 (the dot windows use a low-discrepancy sampler; got {spp})")
-    if out.exists() and not out.is_dir():
-        _fail(f"-o {out}: exists and is not a directory")
+    from slsim.pipeline.render_job import RenderRequest, render_to_directory
+    from slsim.products.atomic import OutputError, check_output_dir
+
+    request = RenderRequest(spp=spp, seed=seed, quality=quality, motion_exposure_s=motion_exposure_s,
+                            motion_method=motion_method, expose=expose_now)
+    try:
+        request.check()
+        check_output_dir(out)
+    except (ValueError, OutputError) as exc:
+        _fail(str(exc))
     cfg = _load(scene)
     from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
-
-    from slsim.render.job import render_to_directory
 
     with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(),
                   transient=True) as bar:
         task = bar.add_task("render", total=None)
-        record = render_to_directory(cfg, out, spp=spp, seed=seed, quality=quality,
-                                     progress=lambda name: bar.update(task, description=f"render: {name}"),
-                                     motion_exposure_s=motion_exposure_s, motion_method=motion_method)
+        record = render_to_directory(cfg, out, request,
+                                     progress=lambda name: bar.update(task, description=f"render: {name}"))
     typer.echo(f"wrote {out / 'passes.exr'} ({', '.join(record['passes'])}), {out / 'preview.png'}, "
                f"{out / 'scene.json'} [{record['variant']}]")
-    if expose_now:
-        from slsim.camera.frames import expose_frames
-        from slsim.render.outputs import read_passes_exr, write_dn_png
-
-        pair = expose_frames(cfg, read_passes_exr(out / "passes.exr"), seed=record["render"]["seed"])
-        bits = cfg.camera.sensor.adc_bits
-        write_dn_png(out / "frame.png", pair.laser_on.dn, bits)
-        write_dn_png(out / "reference.png", pair.laser_off.dn, bits)
-        typer.echo(f"wrote {out / 'frame.png'}, {out / 'reference.png'} (exposure {pair.exposure_s * 1e3:.4g} ms)")
-
-
-def _is_power_of_4(n: int) -> bool:
-    return n > 0 and n & (n - 1) == 0 and (n.bit_length() - 1) % 2 == 0
+    if "frames" in record:
+        typer.echo(f"wrote {out / 'frame.png'}, {out / 'reference.png'} "
+                   f"(exposure {record['frames']['exposure_s'] * 1e3:.4g} ms)")
 
 
 @app.command()
@@ -184,12 +181,13 @@ def expose(
                                                "scene's detector.exposure_s, else auto-exposure)."),
     auto: bool = typer.Option(False, "--auto-exposure", help="Expose the laser frame to "
                               "detector.auto_exposure.target_dn (seed 000: dots at 230 of 255)."),
-    laser_scale: float = typer.Option(1.0, "--laser-scale", min=0.0, help="Scale every enabled laser's power."),
+    laser_scale: float = typer.Option(1.0, "--laser-scale", help="Scale every enabled laser's power (>= 0)."),
     sun_off: bool = typer.Option(False, "--sun-off", help="Switch the Sun and sky off."),
     reference: bool = typer.Option(False, "--reference", help="Write the laser-off reference frame instead "
                                    "(same exposure, its own noise draw)."),
-    seed: int = typer.Option(0, "--seed", min=0, help="Noise seed."),
-    electrons: Optional[Path] = typer.Option(None, "--electrons", help="Also write the electron image (EXR)."),
+    seed: int = typer.Option(0, "--seed", help="Noise seed (>= 0)."),
+    electrons: Optional[Path] = typer.Option(None, "--electrons", help="Also write the frame's charge "
+                                             "image (.exr, electrons)."),
 ) -> None:
     """Expose a frame from rendered passes through the camera's detector chain.
 
@@ -197,33 +195,39 @@ def expose(
     full well and blooming, read noise, gain and offset, ADC -- each stage
     switchable in the scene's camera.detector.stages.
     """
+    from slsim.products.atomic import OutputError, check_output_file, committed_files
+    from slsim.products.io import FRAME_FORMATS, ProductError, read_passes_exr, write_dn_frame, write_electrons_exr
+
     if exposure_s is not None and auto:
         _fail("--exposure-s and --auto-exposure: give one or the other")
-    if exposure_s is not None and exposure_s < 0:
-        _fail(f"--exposure-s: must be >= 0 (got {exposure_s:g})")
-    from slsim.render.outputs import FRAME_FORMATS
-
-    if out.suffix.lower() not in FRAME_FORMATS:
-        _fail(f"-o {out}: frames are written as {', '.join(FRAME_FORMATS)} files")
+    if exposure_s is not None and not (math.isfinite(exposure_s) and exposure_s >= 0):
+        _fail(f"--exposure-s: must be a finite number of seconds >= 0 (got {exposure_s:g})")
+    if not (math.isfinite(laser_scale) and laser_scale >= 0):
+        _fail(f"--laser-scale: must be a finite number >= 0 (got {laser_scale:g})")
+    if seed < 0:
+        _fail(f"--seed: must be >= 0 (got {seed})")
+    try:
+        targets = [check_output_file(out, tuple(FRAME_FORMATS), "-o")]
+        if electrons is not None:
+            targets.append(check_output_file(electrons, (".exr",), "--electrons"))
+    except OutputError as exc:
+        _fail(str(exc))
+    if len(targets) == 2 and targets[0].resolve() == targets[1].resolve():
+        _fail("-o and --electrons: name two different files")
     cfg = _load(scene)
     from slsim.camera.frames import PassError, expose_frames
-    from slsim.render.outputs import read_passes_exr, write_dn_png, write_electrons_exr
 
-    if not passes.is_file():
-        _fail(f"{passes}: no such passes file")
     try:
         images = read_passes_exr(passes)
-    except Exception as exc:  # OpenEXR raises plain exceptions for bad files
-        _fail(f"{passes}: not a readable EXR file ({exc})")
-    try:
         pair = expose_frames(cfg, images, seed=seed, exposure_s=exposure_s, auto_exposure=auto or None,
                              laser_scale=laser_scale, sun=not sun_off)
-    except PassError as exc:
-        _fail(f"{passes}: {exc}")
+    except (ProductError, PassError) as exc:
+        _fail(f"{passes}: {exc}" if isinstance(exc, PassError) else str(exc))
     frame = pair.laser_off if reference else pair.laser_on
-    write_dn_png(out, frame.dn, cfg.camera.sensor.adc_bits)
-    if electrons is not None:
-        write_electrons_exr(electrons, frame.electrons)
+    with committed_files(*targets) as temps:
+        write_dn_frame(temps[0], frame.dn, cfg.camera.sensor.adc_bits, FRAME_FORMATS[out.suffix.lower()])
+        if electrons is not None:
+            write_electrons_exr(temps[1], frame.electrons)
     typer.echo(f"wrote {out} ({'reference' if reference else 'laser-on'} frame, exposure "
                f"{pair.exposure_s * 1e3:.4g} ms, max {int(frame.dn.max())} DN)")
 
@@ -259,10 +263,20 @@ def _root(version: bool = typer.Option(False, "--version", callback=_version, is
     pass
 
 
+def _terminate(signum, frame):  # pragma: no cover - exercised by a subprocess test
+    raise KeyboardInterrupt
+
+
 def main() -> None:
+    """Entry point: SIGTERM is handled as SIGINT (staged outputs are removed,
+    committed ones kept), both exit 130."""
+    import signal
+
+    signal.signal(signal.SIGTERM, _terminate)
     try:
         app()
     except KeyboardInterrupt:  # pragma: no cover
+        typer.echo("slsim: interrupted; nothing was half-written", err=True)
         sys.exit(130)
 
 

@@ -122,16 +122,3 @@ def intersect_plane(origin: np.ndarray, directions: np.ndarray, plane_point: np.
         t = ((plane_point - origin) @ plane_normal) / denom
     t = np.where((denom < 0) & (t > 0), t, np.nan)
     return origin + t[:, None] * directions
-
-
-def project_to_pixels(points_m: np.ndarray, pose: RigPose, focal_length_m: float,
-                      pitch_x_m: float, pitch_y_m: float, width_px: int, height_px: int) -> np.ndarray:
-    """Pinhole projection of rover-frame points to pixel coordinates (u, v).
-
-    Pixel centres are at integer + 0.5; (0, 0) is the top-left corner of
-    the image; the principal point is the image centre.
-    """
-    cam = (points_m - pose.camera_position_m) @ pose.camera_to_rover
-    u = focal_length_m / pitch_x_m * cam[:, 0] / cam[:, 2] + width_px / 2
-    v = focal_length_m / pitch_y_m * cam[:, 1] / cam[:, 2] + height_px / 2
-    return np.column_stack([u, v])

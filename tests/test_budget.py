@@ -7,7 +7,8 @@ import pytest
 from conftest import load
 from slsim.design import budget
 from slsim.design import noise
-from slsim.design import radiometry as rad
+from slsim.physics.sensor import dark_current_e_per_s
+from slsim.physics import radiometry as rad
 
 
 @pytest.fixture(scope="module")
@@ -91,8 +92,8 @@ def test_photon_energy():
 
 
 def test_dark_current_doubling_and_noise():
-    assert noise.dark_current_e_per_s(2.0, 16.3, 10.0, 6.3) == pytest.approx(4.0)
-    nb = noise.noise_budget(1e7, 1.0, 19, 1e5, 8, 4.0)
+    assert dark_current_e_per_s(2.0, 16.3, 10.0, 6.3) == pytest.approx(4.0)
+    nb = noise.noise_budget(1e7, 1.0, 19, 1e5, 255 / 1e5, 4.0)
     assert nb.signal_e == 1e5  # clipped at full well
     assert nb.dark_e == pytest.approx(2.0)
 

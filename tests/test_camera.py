@@ -73,7 +73,7 @@ def test_dark_signal_scales_with_exposure_and_temperature():
     # Poisson dark charge: variance equals the mean.
     assert np.var(expose(np.zeros(SHAPE), 1.0, m, rng).electrons) == pytest.approx(50.0, rel=0.03)
     # One doubling temperature warmer, twice the dark current.
-    from slsim.design.noise import dark_current_e_per_s
+    from slsim.physics.sensor import dark_current_e_per_s
 
     assert dark_current_e_per_s(50.0, 26.3, 20.0, 6.3) == pytest.approx(100.0)
 

@@ -8,7 +8,8 @@ import pytest
 from conftest import load
 from slsim.design import design
 from slsim.design import geometry as geo
-from slsim.rig import beam_directions_projector, intersect_plane, project_to_pixels, rig_pose
+from slsim.physics.optics import CameraModel
+from slsim.rig import beam_directions_projector, intersect_plane, rig_pose
 
 F_PX = 3.5e-3 / 4.65e-6  # seed 000: f = 3.5 mm, 4.65 um pixels
 
@@ -74,12 +75,11 @@ def test_dots_of_a_row_stay_on_one_image_row():
     pose = rig_pose(s.rig)
     proj = s.projectors[0]
     dirs = beam_directions_projector(proj) @ pose.camera_to_rover.T
-    sensor, f = s.camera.sensor, s.camera.lens.focal_length_mm * 1e-3
+    camera = CameraModel.from_scene(s)
     rows = []
     for normal in (np.array([0, 0, 1.0]), np.array([0.3, -0.2, 1.0]) / np.linalg.norm([0.3, -0.2, 1.0])):
         pts = intersect_plane(pose.projector_position_m, dirs, np.array([0, 0.5, 0.05]), normal)
-        uv = project_to_pixels(pts, pose, f, sensor.pixel_pitch_x_um * 1e-6, sensor.pixel_pitch_y_um * 1e-6,
-                               sensor.width_px, sensor.height_px)
+        uv = camera.project((pts - pose.camera_position_m) @ pose.camera_to_rover)
         assert np.ptp(uv[:, 1]) < 1e-6
         rows.append(uv[0, 1])
     # Flat ground at the slant range puts the central dot on the centre row.

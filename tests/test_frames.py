@@ -33,7 +33,7 @@ def _expose(*args):
 def _dot_stats(frame_png, reference_png, scene_json):
     import json
 
-    from slsim.render.outputs import read_dn_png
+    from slsim.products.io import read_dn_frame as read_dn_png
 
     f, r = read_dn_png(frame_png).astype(float), read_dn_png(reference_png).astype(float)
     dots = json.loads(scene_json.read_text())["dots"]["laser_laser"]
@@ -58,7 +58,7 @@ def test_night_auto_exposure_puts_the_brightest_dots_near_230(rendered, tmp_path
     twelve.write_text(f"extends: {scene}\ncamera: {{sensor: {{adc_bits: 12}}, detector: "
                       f"{{auto_exposure: {{target_dn: 3686}}}}}}\n")
     assert _expose(d / "passes.exr", "--scene", twelve, "-o", tmp_path / "n12.tif", "--auto-exposure").returncode == 0
-    from slsim.render.outputs import read_dn_png
+    from slsim.products.io import read_dn_frame as read_dn_png
 
     deep = read_dn_png(tmp_path / "n12.tif")
     assert deep.dtype == np.uint16 and 3550 <= deep.max() <= 3830
@@ -84,7 +84,7 @@ def test_day_dots_have_weaker_contrast(rendered, tmp_path):
 
 def test_laser_scale_and_sun_off_recombine_passes(rendered, tmp_path):
     from slsim.camera.frames import expose_frames
-    from slsim.render.outputs import read_passes_exr
+    from slsim.products.io import read_passes_exr
 
     scene = load("bumper_day_1p2m")
     passes = read_passes_exr(rendered["bumper_day_1p2m"] / "passes.exr")
@@ -167,7 +167,7 @@ def test_shipped_bumper_scene_shows_eleven_dots_where_the_raycast_puts_them(rend
     craters, rocks) shows 11 separate dots at the ray-cast positions."""
     import json
 
-    from slsim.render.outputs import read_passes_exr
+    from slsim.products.io import read_passes_exr
 
     d = rendered[name]
     dots = json.loads((d / "scene.json").read_text())["dots"]["laser_laser"]

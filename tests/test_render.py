@@ -52,8 +52,11 @@ def _build(scene):
 def _analytic_sun(scene: Scene, rs) -> np.ndarray:
     """Per-pixel analytic Sun rate (seed 001 Eq. 4-7 / seed 000 Eq. 3-5) on
     the flat ground, evaluated at each pixel centre's ground point."""
-    from slsim.design import radiometry as rad
+    from slsim.physics import radiometry as rad
     from slsim.design import sources
+    from slsim.physics.optics import CameraModel
+    from slsim.physics.response import camera_response
+    from slsim.physics.sunlight import solar_spectra, sun_direction
     from slsim.photometry import radiance_factor
     from slsim.rig import central_ground_point, intersect_plane
     from slsim.spectral import resolve_curve
@@ -66,7 +69,7 @@ def _analytic_sun(scene: Scene, rs) -> np.ndarray:
     dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
     n = scene.terrain.normal
     pts = intersect_plane(rs.pose.camera_position_m, dirs, central_ground_point(scene.rig), n)
-    sun = sources.sun_direction(scene)
+    sun = sun_direction(scene.environment.sun)
     to_cam = -dirs
     cos = lambda a, b: np.clip((a * b).sum(-1), -1, 1)  # noqa: E731
     i = np.degrees(np.arccos(cos(np.broadcast_to(n, dirs.shape), np.broadcast_to(sun, dirs.shape))))
@@ -74,9 +77,9 @@ def _analytic_sun(scene: Scene, rs) -> np.ndarray:
     a = np.degrees(np.arccos(cos(np.broadcast_to(sun, dirs.shape), to_cam)))
     factor = radiance_factor(scene.terrain.surface.material, i, e, a)
     wl = rad.BROADBAND_GRID_NM
-    spec = (resolve_curve(scene.terrain.surface.albedo)(wl) * sources.solar_spectra(scene).direct_normal(wl)
-            * sources.camera_response(scene).electrons_per_joule(wl) / math.pi)
-    per_factor = sources.etendue_m2_sr(scene) * rad.integrate(spec, wl)
+    spec = (resolve_curve(scene.terrain.surface.albedo)(wl) * solar_spectra(scene).direct_normal(wl)
+            * camera_response(scene).electrons_per_joule(wl) / math.pi)
+    per_factor = CameraModel.from_scene(scene).etendue_m2_sr() * rad.integrate(spec, wl)
     out = (factor * per_factor).reshape(s.height_px, s.width_px)
     cos_phi = 1.0 / np.linalg.norm(cam_dirs, axis=-1)
     return np.where(np.isfinite(pts[:, 0]).reshape(out.shape), out * cos_phi**4, 0.0)
@@ -155,7 +158,7 @@ def test_laser_pass_has_eleven_separate_dots_at_the_raycast_positions(night_dots
 def test_dot_energy_equals_beam_power_times_brdf_etendue_and_srf(night_dots):
     """Sum over a dot = P_k rho/pi * A_a cos(e) cos(phi) / r^2 * integral(SRF g),
     phi the dot's angle off the optical axis (within 3 %)."""
-    from slsim.design import radiometry as rad
+    from slsim.physics import radiometry as rad
     from slsim.render.response import laser_srf
     from slsim.render.scene import beam_powers_w
 
@@ -229,10 +232,7 @@ def test_cast_shadow_falls_where_geometry_says():
     t = -o[2] / d[:, 2]
     ground = o + t[:, None] * d
     # The (convex) rock's silhouette: hull of its projected vertices.
-    from slsim.rig import project_to_pixels
-
-    uv_rock = project_to_pixels(v, rs.pose, f, s.pixel_pitch_x_um * 1e-6, s.pixel_pitch_y_um * 1e-6,
-                                s.width_px, s.height_px)
+    uv_rock = rs.camera.project((v - o) @ rs.pose.camera_to_rover)
     silhouette = Polygon(uv_rock[ConvexHull(uv_rock).vertices])
     pix = np.column_stack([uu.ravel(), vv.ravel()])
     on_rock = silhouette.contains_points(pix, radius=-3.0) | silhouette.contains_points(pix, radius=3.0)
@@ -254,7 +254,7 @@ def test_pixl_grid_centroids_and_energy_on_the_calibration_plane():
     pixels, toed-in lasers): centroids within 0.3 px of the ray cast, each
     spot's sum within 3 % of P_k rho/pi A_a cos(e) cos(phi) / r^2 int(SRF g)."""
     _variant_ok()
-    from slsim.design import radiometry as rad
+    from slsim.physics import radiometry as rad
     from slsim.render.passes import render_passes
     from slsim.render.response import laser_srf
     from slsim.render.scene import beam_powers_w
@@ -284,13 +284,14 @@ def test_pixl_grid_centroids_and_energy_on_the_calibration_plane():
 def test_distortion_round_trip_and_dots_follow_it():
     """Brown-Conrady: undistort(distort(x)) = x; a distorted laser pass puts
     each dot's centroid where the distorted ray-cast position says."""
-    from slsim.render.distortion import distort_pixels, undistort_pixels
+    from slsim.physics.optics import CameraModel
 
     _variant_ok()
     scene = _scene("bumper_night_1p2m", **{"render.distortion": {"k1": -0.25, "k2": 0.05, "p1": 1e-3,
                                                                  "p2": -5e-4}})
     uv = np.array([[10.0, 20.0], [646.0, 482.0], [1200.0, 900.0]])
-    np.testing.assert_allclose(undistort_pixels(distort_pixels(uv, scene), scene), uv, atol=1e-4)
+    camera = CameraModel.from_scene(scene)
+    np.testing.assert_allclose(camera.undistort(camera.distort(uv)), uv, atol=1e-4)
     from slsim.render.passes import render_passes
 
     rs = _build(scene)
@@ -348,7 +349,7 @@ def test_noise_bar_by_day_on_gravel_under_a_low_sun():
 
 
 def _srf_integral(scene, spectrum_nm_values):
-    from slsim.design import radiometry as rad
+    from slsim.physics import radiometry as rad
     from slsim.render.response import BROADBAND_NM, broadband_srf
 
     wl, srf = broadband_srf(scene, spectrum_nm_values)
@@ -360,7 +361,7 @@ def test_led_pass_on_axis_matches_inverse_square_law():
     0.25-albedo target sees E = N I cos(i) / d^2 (i = 37 deg, the target's
     tilt from the bank's axis), times rho/pi, etendue and the LED SRF."""
     _variant_ok()
-    from slsim.design import radiometry as rad
+    from slsim.physics import radiometry as rad
     from slsim.render.response import BROADBAND_NM
     from slsim.spectral import load_curve
 
@@ -382,11 +383,14 @@ def test_sky_pass_on_flat_ground_is_the_diffuse_irradiance():
     with E_dh: every pixel sees rho E_dh / pi (x etendue, SRF, cos^4)."""
     _variant_ok()
     from slsim.design import sources
+    from slsim.physics.optics import CameraModel
+    from slsim.physics.response import camera_response
+    from slsim.physics.sunlight import solar_spectra, sun_direction
     from slsim.render.response import BROADBAND_NM
 
     scene = _small(_scene("bumper_day_1p2m"), 48, 36)
     rs = _build(scene)
     img = rs.render_group("sky", spp=256, seed=0)
-    e_dh = sources.solar_spectra(scene).diffuse_horizontal(BROADBAND_NM)
+    e_dh = solar_spectra(scene).diffuse_horizontal(BROADBAND_NM)
     expected = rs.etendue * 0.08 / math.pi * _srf_integral(scene, e_dh) * rs.falloff
     assert np.median(img / expected) == pytest.approx(1.0, rel=0.02)

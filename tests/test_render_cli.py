@@ -35,7 +35,7 @@ def _run(*args):
 
 
 def test_render_writes_three_files_with_documented_channels(tmp_path):
-    from slsim.render.outputs import read_passes_exr
+    from slsim.products.io import read_passes_exr
 
     out = tmp_path / "out"
     proc = _run("render", _small_scene(tmp_path), "-o", out, "--seed", "4")
@@ -108,7 +108,7 @@ def test_scalar_fallback_renders_the_same_physics(tmp_path):
     renders there too, to the same Sun pass (1 %) and the same dot truth."""
     import os
 
-    from slsim.render.outputs import read_passes_exr
+    from slsim.products.io import read_passes_exr
 
     scene = tmp_path / "tiny.yaml"
     scene.write_text(f"""extends: {SCENES / 'bumper_day_1p2m.yaml'}

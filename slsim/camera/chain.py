@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from slsim.config.models import Scene, Stages
-from slsim.design.noise import dark_current_e_per_s
+from slsim.physics.sensor import scene_dark_current_e_per_s, system_gain_dn_per_e
 
 
 @dataclass(frozen=True)
@@ -34,10 +34,8 @@ class DetectorModel:
     @classmethod
     def from_scene(cls, scene: Scene) -> "DetectorModel":
         s, det = scene.camera.sensor, scene.camera.detector
-        gain = det.system_gain_dn_per_e or (2**s.adc_bits - 1) / s.full_well_e
-        dark = dark_current_e_per_s(s.dark_current_e_per_s, s.temperature_c, s.dark_reference_temperature_c,
-                                    s.dark_doubling_temperature_c)
-        return cls(s.full_well_e, s.read_noise_e, dark, gain * det.iso_gain, det.black_offset_dn, s.adc_bits,
+        return cls(s.full_well_e, s.read_noise_e, scene_dark_current_e_per_s(scene), system_gain_dn_per_e(scene),
+                   det.black_offset_dn, s.adc_bits,
                    det.prnu, det.dsnu, det.hot_pixel_fraction, det.hot_pixel_dark_current_e_per_s,
                    det.fixed_pattern_seed, det.stages)
 

@@ -10,6 +10,7 @@ import numpy as np
 from slsim.camera.chain import DetectorModel, Frame, expose, fixed_pattern
 from slsim.camera.exposure import auto_exposure_s, combine_passes
 from slsim.config.models import Scene
+from slsim.products.passes import LEDS, SKY, SUN, projector_pass_name
 
 LASER_ON, LASER_OFF = 0, 1
 
@@ -22,8 +23,6 @@ def frame_weights(scene: Scene, passes: dict[str, np.ndarray], laser_scale: floa
                   lasers: bool = True) -> dict[str, float]:
     """Pass weights of a frame: enabled projectors at ``laser_scale`` (0 in
     the reference frame), the Sun and sky on or off, LEDs as configured."""
-    from slsim.render.scene import LEDS, SKY, SUN, projector_pass_name
-
     needed = {projector_pass_name(p) for p in scene.projectors}
     if scene.environment.sun is not None:
         needed.add(SUN)

@@ -144,7 +144,8 @@ class Detector(Strict):
     #: Seed of the sensor's fixed patterns (PRNU, DSNU, hot pixels).
     fixed_pattern_seed: Annotated[int, Field(ge=0)] = 0
     stages: Stages = Stages()
-    #: Fixed shutter [s]; ``null`` uses ``auto_exposure``.
+    #: Fixed shutter [s]; ``null`` uses ``auto_exposure`` for frames, and the
+    #: exposure that fills the well for ``slsim budget``.
     exposure_s: Positive | None = None
     auto_exposure: AutoExposure = AutoExposure()
 
@@ -529,8 +530,6 @@ class Scene(Strict):
     terrain: Terrain
     traverse: Traverse = Traverse()
     hazard: Hazard | None = None
-    #: Exposure of the laser frame; ``null`` = expose to full well.
-    exposure_s: Positive | None = None
     world: World = World()
     render: Render = Render()
 

@@ -8,17 +8,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-
-def dark_current_e_per_s(reference_e_per_s: float, temperature_c: float, reference_temperature_c: float,
-                         doubling_temperature_c: float) -> float:
-    """Dark current at ``temperature_c``: D_ref 2^((T - T_ref) / T_double)."""
-    return reference_e_per_s * 2.0 ** ((temperature_c - reference_temperature_c) / doubling_temperature_c)
-
-
-def quantisation_noise_e(full_well_e: float, adc_bits: int) -> float:
-    """ADC quantisation noise with full well mapped to full scale,
-    FW / (2^N sqrt(12)) (seed 001: 1e5 / (2^8 sqrt 12) = 113 e-)."""
-    return full_well_e / (2**adc_bits * math.sqrt(12.0))
+from slsim.physics.sensor import quantisation_noise_e
 
 
 def exposure_to_full_well_s(full_well_e: float, total_rate_e_per_s: float) -> float:
@@ -47,18 +37,19 @@ class NoiseBudget:
 
 
 def noise_budget(signal_rate_e_per_s: float, exposure_s: float, read_noise_e: float, full_well_e: float,
-                 adc_bits: int, dark_rate_e_per_s: float) -> NoiseBudget:
+                 gain_dn_per_e: float, dark_rate_e_per_s: float) -> NoiseBudget:
     """Shot, read, quantisation and dark noise of a pixel collecting
     ``signal_rate_e_per_s`` for ``exposure_s``; the signal clips at full well.
 
     Shot noise is Poisson, sqrt(S); dark noise is the shot noise of the
-    dark charge, sqrt(D t).
+    dark charge, sqrt(D t); quantisation noise is one code step 1/K over
+    sqrt(12) at the system gain ``gain_dn_per_e``.
     """
     signal = min(signal_rate_e_per_s * exposure_s, full_well_e)
     return NoiseBudget(
         signal_e=signal,
         shot_e=math.sqrt(signal),
         read_e=read_noise_e,
-        quantisation_e=quantisation_noise_e(full_well_e, adc_bits),
+        quantisation_e=quantisation_noise_e(gain_dn_per_e),
         dark_e=math.sqrt(dark_rate_e_per_s * exposure_s),
     )

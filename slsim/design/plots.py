@@ -6,8 +6,11 @@ from __future__ import annotations
 from pathlib import Path
 
 from slsim.config.models import Scene
-from slsim.design import radiometry as rad
 from slsim.design import sources
+from slsim.physics import radiometry as rad
+from slsim.physics.response import camera_response
+from slsim.physics.sunlight import solar_spectra
+from slsim.products.atomic import committed_files
 from slsim.spectral import load_curve
 
 
@@ -22,7 +25,7 @@ def plot_budget(scene: Scene, path: Path) -> None:
 
     wl = rad.BROADBAND_GRID_NM
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 7), sharex=True, constrained_layout=True)
-    spectra = sources.solar_spectra(scene)
+    spectra = solar_spectra(scene)
     if spectra is not None:
         top.plot(wl, spectra.direct_normal(wl), label="Sun (direct, normal)")
         if spectra.diffuse_horizontal is not None:
@@ -45,7 +48,7 @@ def plot_budget(scene: Scene, path: Path) -> None:
     top.set_ylabel("irradiance [W m$^{-2}$ nm$^{-1}$]")
     top.set_title(f"{scene.name}: light on the target")
     top.legend(loc="best", fontsize="small")
-    resp = sources.camera_response(scene)
+    resp = camera_response(scene)
     qe, flt, lens = resp.quantum_efficiency(wl), resp.filter(wl), resp.lens(wl)
     for values, label in ((qe, "QE"), (flt, "filter"), (lens, "lens"), (qe * flt * lens, "QE x filter x lens")):
         bottom.plot(wl, values, label=label)
@@ -54,7 +57,6 @@ def plot_budget(scene: Scene, path: Path) -> None:
     bottom.set_ylim(0, 1.05)
     bottom.legend(loc="best", fontsize="small")
     bottom.set_title("camera response")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    with committed_files(Path(path)) as (tmp,):
+        fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)

@@ -9,6 +9,11 @@ from dataclasses import asdict, dataclass, field
 from slsim.config.models import BeamRow, Projector, Scene
 from slsim.design import geometry as geo
 from slsim.design import noise, sources, thermal
+from slsim.physics import radiometry as rad
+from slsim.physics.optics import CameraModel
+from slsim.physics.response import camera_response
+from slsim.physics.sensor import quantisation_noise_e, scene_dark_current_e_per_s, system_gain_dn_per_e
+from slsim.physics.sunlight import solar_spectra, total_irradiance_w_per_m2
 from slsim.rig import grating_orders, grating_period_nm
 from slsim.spectral.solar import mars_sun_distance_au, solar_total_irradiance_w_per_m2
 
@@ -68,7 +73,7 @@ class Budget:
 
 
 def budget(scene: Scene) -> Budget:
-    response = sources.camera_response(scene)
+    response = camera_response(scene)
     sensor = scene.camera.sensor
     per_projector, laser_rates = [], []
     camera_range = None
@@ -86,16 +91,16 @@ def budget(scene: Scene) -> Budget:
         0.0, sources.central_dot_geometry(scene, scene.projectors[0]))
     sun_rate = sources.sun_rate_e_per_s(scene, geom, response)
     led_rate = sources.led_rate_e_per_s(scene, response)
-    dark_rate = noise.dark_current_e_per_s(sensor.dark_current_e_per_s, sensor.temperature_c,
-                                           sensor.dark_reference_temperature_c,
-                                           sensor.dark_doubling_temperature_c)
+    dark_rate = scene_dark_current_e_per_s(scene)
+    gain = system_gain_dn_per_e(scene)
     photo_rate = sun_rate + laser_rate + (led_rate if scene.leds and scene.leds.enabled else 0.0)
     t_full = noise.exposure_to_full_well_s(sensor.full_well_e, photo_rate + dark_rate)
-    exposure = scene.exposure_s if scene.exposure_s is not None else t_full
-    nb = noise.noise_budget(photo_rate, exposure, sensor.read_noise_e, sensor.full_well_e, sensor.adc_bits,
+    fixed = scene.camera.detector.exposure_s
+    exposure = fixed if fixed is not None else t_full
+    nb = noise.noise_budget(photo_rate, exposure, sensor.read_noise_e, sensor.full_well_e, gain,
                             dark_rate) if math.isfinite(exposure) else None
 
-    spectra = sources.solar_spectra(scene)
+    spectra = solar_spectra(scene)
     sb = None
     if scene.environment.sun is not None and scene.environment.sun.spectrum == "blackbody":
         t_sun = scene.environment.sun.temperature_k
@@ -109,7 +114,7 @@ def budget(scene: Scene) -> Budget:
     return Budget(
         scene=scene.name,
         camera_range_m=camera_range,
-        sun_irradiance_w_per_m2=None if spectra is None else sources.total_irradiance_w_per_m2(spectra.direct_normal),
+        sun_irradiance_w_per_m2=None if spectra is None else total_irradiance_w_per_m2(spectra.direct_normal),
         sun_irradiance_stefan_boltzmann_w_per_m2=sb,
         led_irradiance_w_per_m2=sources.led_irradiance_w_per_m2(scene),
         projectors=per_projector,
@@ -120,7 +125,7 @@ def budget(scene: Scene) -> Budget:
         noise_e=({"shot": nb.shot_e, "read": nb.read_e, "quantisation": nb.quantisation_e,
                   "dark": nb.dark_e, "total": nb.total_e} if nb else
                  {"shot": 0.0, "read": sensor.read_noise_e,
-                  "quantisation": noise.quantisation_noise_e(sensor.full_well_e, sensor.adc_bits),
+                  "quantisation": quantisation_noise_e(gain),
                   "dark": 0.0, "total": math.nan}),
         snr=_finite(nb.snr) if nb else None,
         laser_snr=_finite(laser_e / nb.total_e) if nb else None,
@@ -165,7 +170,7 @@ class Design:
 
 def design(scene: Scene, budget_report: Budget | None = None) -> Design:
     rig, sensor = scene.rig, scene.camera.sensor
-    f_px = geo.focal_length_px(scene.camera.lens.focal_length_mm * 1e-3, sensor.pixel_pitch_x_um * 1e-6)
+    f_px = CameraModel.from_scene(scene).fx_px
     r = rig.slant_range_m
     proj = _primary_projector(scene)
     gamma = _inter_beam_angle_rad(proj)
@@ -178,7 +183,7 @@ def design(scene: Scene, budget_report: Budget | None = None) -> Design:
     ground = geo.ground_distance_m(r, rig.pitch_deg)
     b = budget_report or budget(scene)
     rates = b.electron_rate_e_per_s
-    contrast = _finite(sources.rad.contrast_ratio(rates["laser"], rates["sun"]))
+    contrast = _finite(rad.contrast_ratio(rates["laser"], rates["sun"]))
     threshold = hz.contrast_threshold if hz else None
     contrast_ok = None if threshold is None else (contrast is None or contrast > threshold)
     n_req_int = None if n_req is None else int(math.ceil(n_req - 1e-9))

@@ -14,44 +14,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from slsim.config.models import Projector, Scene
-from slsim.design import radiometry as rad
 from slsim.photometry import radiance_factor
-from slsim.rig import (beam_directions_projector, central_ground_point, grating_orders, intersect_plane,
-                       rig_pose)
-from slsim.spectral import Curve, load_curve, resolve_curve
-from slsim.spectral.solar import (ASTM_G173_COLUMNS, Spectrl2Atmosphere, sd_astm_g173,
-                                  sd_sun_blackbody, spectrl2_irradiance, sun_distance_au)
+from slsim.physics import radiometry as rad
+from slsim.physics.optics import CameraModel
+from slsim.physics.response import CameraResponse
+from slsim.physics.sunlight import solar_spectra, sun_direction
+from slsim.rig import beam_directions_projector, central_ground_point, grating_orders, intersect_plane, rig_pose
+from slsim.spectral import load_curve, resolve_curve
 
 
 def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
     c = float(np.dot(a, b) / (np.linalg.norm(a) * np.linalg.norm(b)))
     return math.degrees(math.acos(max(-1.0, min(1.0, c))))
-
-
-@dataclass(frozen=True)
-class CameraResponse:
-    """Spectral response of the camera chain, QE x filter x lens x lambda/hc."""
-
-    quantum_efficiency: Curve
-    filter: Curve
-    lens: Curve
-
-    def electrons_per_joule(self, wavelength_nm) -> np.ndarray:
-        """Seed 001 Eq. 7-8 per watt: [e- J^-1]."""
-        wl = np.asarray(wavelength_nm, float)
-        return rad.electrons_per_joule(wl, self.quantum_efficiency(wl), self.filter(wl), self.lens(wl))
-
-
-def camera_response(scene: Scene) -> CameraResponse:
-    cam = scene.camera
-    return CameraResponse(resolve_curve(cam.sensor.quantum_efficiency), resolve_curve(cam.filter),
-                          resolve_curve(cam.lens.transmission))
-
-
-def etendue_m2_sr(scene: Scene) -> float:
-    s, lens = scene.camera.sensor, scene.camera.lens
-    return rad.pixel_etendue_m2_sr(s.pixel_pitch_x_um * 1e-6, s.pixel_pitch_y_um * 1e-6,
-                                   lens.focal_length_mm * 1e-3, lens.f_number)
 
 
 @dataclass(frozen=True)
@@ -68,15 +42,6 @@ class DotGeometry:
     sun_phase_deg: float | None
 
 
-def sun_direction(scene: Scene) -> np.ndarray | None:
-    """Unit vector towards the Sun in the rover frame (see ``Sun``)."""
-    sun = scene.environment.sun
-    if sun is None:
-        return None
-    el, az = math.radians(sun.elevation_deg), math.radians(sun.azimuth_deg)
-    return np.array([math.cos(el) * math.sin(az), math.cos(el) * math.cos(az), math.sin(el)])
-
-
 def central_dot_geometry(scene: Scene, projector: Projector) -> DotGeometry:
     pose = rig_pose(scene.rig)
     dirs_proj = beam_directions_projector(projector)
@@ -87,7 +52,7 @@ def central_dot_geometry(scene: Scene, projector: Projector) -> DotGeometry:
     if not np.all(np.isfinite(point)):
         raise ValueError(f"projector {projector.name!r}: central beam never meets the ground")
     to_cam = pose.camera_position_m - point
-    s = sun_direction(scene)
+    s = sun_direction(scene.environment.sun)
     return DotGeometry(
         point_m=point,
         camera_range_m=float(np.linalg.norm(to_cam)),
@@ -98,41 +63,6 @@ def central_dot_geometry(scene: Scene, projector: Projector) -> DotGeometry:
         sun_incidence_deg=None if s is None else _angle_deg(normal, s),
         sun_phase_deg=None if s is None else _angle_deg(s, to_cam),
     )
-
-
-@dataclass(frozen=True)
-class SolarSpectra:
-    direct_normal: Curve
-    diffuse_horizontal: Curve | None
-
-
-def solar_spectra(scene: Scene) -> SolarSpectra | None:
-    """The scene's Sun as direct-normal and diffuse-horizontal spectra."""
-    sun = scene.environment.sun
-    if sun is None:
-        return None
-    distance = sun.distance_au or sun_distance_au(scene.environment.body, sun.orbit_position)
-    if sun.spectrum == "blackbody":
-        return SolarSpectra(sd_sun_blackbody(distance, sun.temperature_k), None)
-    if sun.spectrum == "spectrl2":
-        atm = Spectrl2Atmosphere(**sun.atmosphere.model_dump())
-        return SolarSpectra(*spectrl2_irradiance(sun.elevation_deg, atm))
-    if sun.spectrum == "astm_g173_extraterrestrial":
-        am0 = sd_astm_g173(sun.spectrum)
-        scaled = am0.sd.copy() / distance**2
-        return SolarSpectra(Curve(am0.name, scaled, dict(am0.metadata)), None)
-    assert sun.spectrum in ASTM_G173_COLUMNS
-    direct = sd_astm_g173("astm_g173_direct")
-    if sun.spectrum == "astm_g173_direct":
-        return SolarSpectra(direct, None)
-    glob = sd_astm_g173("astm_g173_global")
-    # Approximation: ASTM G173 global (37 deg tilt) minus direct as the sky.
-    sky = glob.sd.copy() - direct.sd
-    return SolarSpectra(direct, Curve("astm_g173 global - direct", sky, dict(glob.metadata)))
-
-
-def total_irradiance_w_per_m2(curve: Curve) -> float:
-    return rad.integrate(curve.values, curve.wavelengths_nm)
 
 
 @dataclass(frozen=True)
@@ -156,9 +86,7 @@ def laser_spot(scene: Scene, projector: Projector, geometry: DotGeometry) -> Las
     div = projector.divergence_mrad * 1e-3
     wx = rad.beam_radius_m(projector.waist_radius_x_mm * 1e-3, div, geometry.projector_range_m)
     wy = rad.beam_radius_m(projector.waist_radius_y_mm * 1e-3, div, geometry.projector_range_m)
-    s, f = scene.camera.sensor, scene.camera.lens.focal_length_mm * 1e-3
-    box_x = s.pixel_pitch_x_um * 1e-6 * geometry.camera_range_m / f
-    box_y = s.pixel_pitch_y_um * 1e-6 * geometry.camera_range_m / f
+    box_x, box_y = CameraModel.from_scene(scene).footprint_m(geometry.camera_range_m)
     return LaserSpot(p, wx, wy, rad.gaussian_peak_irradiance_w_per_m2(p, wx, wy),
                      rad.gaussian_box_average_irradiance_w_per_m2(p, wx, wy, box_x, box_y))
 
@@ -180,7 +108,7 @@ def sun_rate_e_per_s(scene: Scene, geometry: DotGeometry, response: CameraRespon
         view = (1.0 + math.cos(math.radians(scene.terrain.slope_deg))) / 2.0
         irradiance = irradiance + view * spectra.diffuse_horizontal(wl)
     radiance = albedo * irradiance / math.pi
-    return etendue_m2_sr(scene) * rad.integrate(radiance * response.electrons_per_joule(wl), wl)
+    return CameraModel.from_scene(scene).etendue_m2_sr() * rad.integrate(radiance * response.electrons_per_joule(wl), wl)
 
 
 def laser_rate_e_per_s(scene: Scene, projector: Projector, geometry: DotGeometry, spot: LaserSpot,
@@ -193,7 +121,7 @@ def laser_rate_e_per_s(scene: Scene, projector: Projector, geometry: DotGeometry
     factor = float(radiance_factor(scene.terrain.surface.material, geometry.laser_incidence_deg,
                                    geometry.emission_deg, geometry.laser_phase_deg))
     radiance_per_w = albedo * factor * g / math.pi
-    return (etendue_m2_sr(scene) * spot.pixel_mean_irradiance_w_per_m2
+    return (CameraModel.from_scene(scene).etendue_m2_sr() * spot.pixel_mean_irradiance_w_per_m2
             * rad.integrate(radiance_per_w * response.electrons_per_joule(wl), wl))
 
 
@@ -213,4 +141,4 @@ def led_rate_e_per_s(scene: Scene, response: CameraResponse) -> float:
     rel = shape(wl)
     spectral = rel / rad.integrate(rel, wl) * led_irradiance_w_per_m2(scene)
     albedo = resolve_curve(scene.terrain.surface.albedo)(wl)
-    return etendue_m2_sr(scene) * rad.integrate(albedo * spectral / math.pi * response.electrons_per_joule(wl), wl)
+    return CameraModel.from_scene(scene).etendue_m2_sr() * rad.integrate(albedo * spectral / math.pi * response.electrons_per_joule(wl), wl)

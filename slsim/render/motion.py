@@ -26,7 +26,8 @@ from scipy.ndimage import map_coordinates
 from slsim.render.passes import Passes, render_passes
 from slsim.render.raycast import cast_all_dots
 from slsim.render.scene import RenderScene
-from slsim.rig import RigPose, central_ground_point, intersect_plane, project_to_pixels
+from slsim.render.film import apply_distortion
+from slsim.rig import RigPose, central_ground_point, intersect_plane
 
 
 def translated_pose(pose: RigPose, displacement_m: float, yaw_deg: float = 0.0) -> RigPose:
@@ -61,15 +62,10 @@ def ground_flow_px(rs: RenderScene, displacement_m: float) -> np.ndarray:
     """Image motion (du, dv) over the exposure of the ground-plane point seen
     at each pixel centre from the current (mid-exposure) pose, when the rig
     moves ``displacement_m`` forward, centred on mid-exposure; (H, W, 2)."""
-    cfg = rs.cfg
-    s, f = cfg.camera.sensor, cfg.camera.lens.focal_length_mm * 1e-3
-    v, u = np.mgrid[0:rs.height, 0:rs.width] + 0.5
-    d = np.stack([(u - rs.width / 2) * s.pixel_pitch_x_um * 1e-6 / f,
-                  (v - rs.height / 2) * s.pixel_pitch_y_um * 1e-6 / f, np.ones_like(u)], -1).reshape(-1, 3)
-    d = d @ rs.pose.camera_to_rover.T
+    cfg, camera = rs.cfg, rs.camera
+    d = camera.pixel_rays().reshape(-1, 3) @ rs.pose.camera_to_rover.T
     pts = intersect_plane(rs.pose.camera_position_m, d, central_ground_point(cfg.rig), cfg.terrain.normal)
-    px = lambda pose: project_to_pixels(pts, pose, f, s.pixel_pitch_x_um * 1e-6,  # noqa: E731
-                                        s.pixel_pitch_y_um * 1e-6, rs.width, rs.height)
+    px = lambda pose: camera.project((pts - pose.camera_position_m) @ pose.camera_to_rover)  # noqa: E731
     flow = (px(translated_pose(rs.pose, displacement_m / 2, cfg.rig.yaw_deg))
             - px(translated_pose(rs.pose, -displacement_m / 2, cfg.rig.yaw_deg)))
     return np.nan_to_num(flow).reshape(rs.height, rs.width, 2)
@@ -88,8 +84,9 @@ def _smear(image: np.ndarray, flow: np.ndarray, steps: int) -> np.ndarray:
 
 def smear_image_space(rs: RenderScene, passes: Passes, exposure_s: float, speed_m_per_s: float,
                       steps: int = 16) -> Passes:
-    """Blur passes rendered at ``rs``'s current pose, taken as mid-exposure
-    (see module doc)."""
+    """Blur pinhole passes (``render_passes(..., distort=False)``) rendered
+    at ``rs``'s current pose, taken as mid-exposure (see module doc); the
+    lens distortion is applied after the smear, as the optics would."""
     disp = speed_m_per_s * exposure_s
     flow_ground = ground_flow_px(rs, disp)
     mid = rs.pose
@@ -124,4 +121,4 @@ def smear_image_space(rs: RenderScene, passes: Passes, exposure_s: float, speed_
             flow = np.broadcast_to(shift, tile.shape + (2,))
             blurred[ya:yb, xa:xb] += _smear(tile, flow, steps)
         out[name] = blurred
-    return Passes(out, passes.dots)
+    return Passes({k: apply_distortion(v, rs.camera) for k, v in out.items()}, passes.dots)

@@ -1,15 +1,5 @@
-"""Render all passes of a scene at the current pose.
-
-Pass (channel) names and units -- every pass is a photo-electron rate per
-pixel [e-/s], float32, after the pixel etendue:
-
-* ``sun``            the Sun's direct beam;
-* ``sky``            the diffuse sky (Earth scenes with SPECTRL2 / ASTM global);
-* ``laser_<name>``   projector ``<name>`` at its configured power;
-* ``leds``           the LED bank.
-
-A frame for any power or on/off combination is the weighted sum of passes.
-"""
+"""Render all passes of a scene at the current pose (pass names and units:
+:mod:`slsim.products.passes`)."""
 
 from __future__ import annotations
 
@@ -17,7 +7,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from slsim.render.raycast import DotTruth, cast_all_dots
+from slsim.products.truth import DotTruth
+from slsim.render.film import apply_distortion, paste
+from slsim.render.raycast import cast_all_dots
 from slsim.render.scene import RenderScene
 
 
@@ -47,19 +39,14 @@ def paste_windows(rs: RenderScene, frame: np.ndarray, group: str, centres: np.nd
     """Render ``group`` in a window at each centre and paste it over ``frame``."""
     if len(centres) == 0:
         return frame
-    w = rs.window
     tiles = rs.render_windows(group, centres, spp=spp, seed=_pass_seed(seed, group_index, 1), quality=quality)
     for (u, v), tile in zip(centres, tiles):
-        x0, y0 = rs.window_origin((u, v))
-        xa, ya = max(x0, 0), max(y0, 0)
-        xb, yb = min(x0 + w, rs.width), min(y0 + w, rs.height)
-        if xb > xa and yb > ya:
-            frame[ya:yb, xa:xb] = tile[ya - y0:yb - y0, xa - x0:xb - x0]
+        paste(frame, tile, *rs.window_origin((u, v)))
     return frame
 
 
 def render_passes(rs: RenderScene, spp: int | None = None, seed: int | None = None,
-                  quality: str | None = None, progress=None) -> Passes:
+                  quality: str | None = None, progress=None, distort: bool = True) -> Passes:
     """Every light group of ``rs`` at its current pose.
 
     Each group is rendered over the full frame (ambient light; lasers only
@@ -68,10 +55,9 @@ def render_passes(rs: RenderScene, spp: int | None = None, seed: int | None = No
     around its own dots (its light is nowhere else). ``spp`` overrides
     every sample count of the scene's ``render`` section (a power of 4, for
     the windows' ldsampler). ``progress`` is an optional callable(name)
-    called per pass.
+    called per pass. ``distort=False`` returns the pinhole passes (for
+    image-space post-processing before the lens distortion).
     """
-    from slsim.render.distortion import apply_distortion
-
     seed = rs.cfg.render.seed if seed is None else seed
     out = Passes({}, cast_all_dots(rs))
     centres = window_centres(rs, out.dots) if rs.dot_windows else np.zeros((0, 2))
@@ -84,7 +70,5 @@ def render_passes(rs: RenderScene, spp: int | None = None, seed: int | None = No
             img = np.zeros((rs.height, rs.width), np.float32)
         own = window_centres(rs, {group: out.dots[group]}) if group in out.dots and rs.dot_windows else None
         img = paste_windows(rs, img, group, centres if own is None else own, spp, seed, gi, quality)
-        if rs.cfg.render.distortion is not None:
-            img = apply_distortion(img, rs.cfg)
-        out.images[group] = img
+        out.images[group] = apply_distortion(img, rs.camera) if distort else img
     return out

@@ -8,25 +8,10 @@ ray from the camera tells whether the dot is seen or hidden.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from slsim.config.models import Projector
-from slsim.render.distortion import distort_pixels
-from slsim.rig import project_to_pixels
-
-
-@dataclass(frozen=True)
-class DotTruth:
-    """Ray-cast truth of one projector's beams at the current pose."""
-
-    hit_m: np.ndarray        # (N, 3) rover-frame hit points (NaN if no hit)
-    hit: np.ndarray          # (N,) bool: the beam meets the scene
-    range_m: np.ndarray      # (N,) projector-to-hit distance
-    pixel_uv: np.ndarray     # (N, 2) image position, pixel units (centres at +0.5), distorted
-    pinhole_uv: np.ndarray   # (N, 2) the same before lens distortion (where passes are rendered)
-    visible: np.ndarray      # (N,) bool: hit, in the image and not occluded from the camera
+from slsim.products.truth import DotTruth
 
 
 def _intersect(scene, origins: np.ndarray, directions: np.ndarray):
@@ -55,12 +40,9 @@ def cast_dots(render_scene, projector: Projector) -> DotTruth:
     # Refine in double precision: one step along the float32 hit distance is
     # already exact to ~1e-7 m; the hit point is taken in float64.
     points = st.origins_m + t[:, None] * st.directions
-    sensor, lens = rs.cfg.camera.sensor, rs.cfg.camera.lens
-    uv = project_to_pixels(points, rs.pose, lens.focal_length_mm * 1e-3, sensor.pixel_pitch_x_um * 1e-6,
-                           sensor.pixel_pitch_y_um * 1e-6, sensor.width_px, sensor.height_px)
-    pinhole = uv
-    if rs.cfg.render.distortion is not None:
-        uv = distort_pixels(uv, rs.cfg)
+    camera = rs.camera
+    pinhole = camera.project((points - rs.pose.camera_position_m) @ rs.pose.camera_to_rover)
+    uv = camera.distort(pinhole)
     cam = rs.pose.camera_position_m
     to_pt = points - cam
     dist = np.linalg.norm(to_pt, axis=1)
@@ -68,7 +50,7 @@ def cast_dots(render_scene, projector: Projector) -> DotTruth:
         dirs = to_pt / dist[:, None]
     seen_ok, seen_t = _intersect(rs.scene, np.repeat(cam[None], len(points), 0), np.nan_to_num(dirs))
     unoccluded = seen_ok & (np.abs(seen_t - dist) < 1e-4 * np.maximum(dist, 1.0) + 2e-5)
-    inside = (uv[:, 0] >= 0) & (uv[:, 0] < sensor.width_px) & (uv[:, 1] >= 0) & (uv[:, 1] < sensor.height_px)
+    inside = (uv[:, 0] >= 0) & (uv[:, 0] < camera.width_px) & (uv[:, 1] >= 0) & (uv[:, 1] < camera.height_px)
     in_front = (to_pt @ rs.pose.camera_to_rover[:, 2]) > 0
     visible = hit & inside & unoccluded & in_front
     return DotTruth(points, hit, t, uv, pinhole, visible)

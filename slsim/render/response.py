@@ -18,8 +18,8 @@ from __future__ import annotations
 import numpy as np
 
 from slsim.config.models import Projector, Scene
-from slsim.design import radiometry as rad
-from slsim.design.sources import camera_response
+from slsim.physics import radiometry as rad
+from slsim.physics.response import camera_response
 
 #: Broadband SRF grid [nm] (silicon responds 300-1150 nm).
 BROADBAND_NM = np.arange(300.0, 1200.0 + 0.5, 1.0)

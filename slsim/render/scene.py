@@ -37,15 +37,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from slsim.config.models import Projector, Scene
-from slsim.design import radiometry as rad
-from slsim.design.sources import etendue_m2_sr, solar_spectra, sun_direction
+from slsim.physics import radiometry as rad
+from slsim.physics.optics import CameraModel
+from slsim.physics.sunlight import solar_spectra, sun_direction
+from slsim.products.passes import LEDS, SKY, SUN, projector_pass_name
+from slsim.render.film import resample_rows, window_of
 from slsim.render.response import BROADBAND_NM, broadband_srf, laser_srf
 from slsim.rig import RigPose, beam_directions_projector, rig_pose
 from slsim.spectral import load_curve, resolve_curve
 from slsim.world import WorldModel
-
-SUN, SKY, LEDS = "sun", "sky", "leds"
-
 
 def _csv(values) -> str:
     return ",".join(f"{v:.9g}" for v in np.ravel(values))
@@ -53,10 +53,6 @@ def _csv(values) -> str:
 
 def _irregular(wavelengths, values) -> dict:
     return {"type": "irregular", "wavelengths": _csv(wavelengths), "values": _csv(values)}
-
-
-def projector_pass_name(projector: Projector) -> str:
-    return f"laser_{projector.name}"
 
 
 @dataclass(frozen=True)
@@ -107,25 +103,6 @@ def sensor_to_world(pose: RigPose):
     return mi.ScalarTransform4f(m.tolist())
 
 
-def cos4_falloff(scene: Scene) -> np.ndarray:
-    """cos^4 of each pixel centre's angle to the optical axis, (H, W) float32."""
-    s, f = scene.camera.sensor, scene.camera.lens.focal_length_mm * 1e-3
-    v, u = np.mgrid[0:s.height_px, 0:s.width_px] + 0.5
-    x = (u - s.width_px / 2) * s.pixel_pitch_x_um * 1e-6
-    y = (v - s.height_px / 2) * s.pixel_pitch_y_um * 1e-6
-    return ((f * f / (f * f + x * x + y * y)) ** 2).astype(np.float32)
-
-
-def _window_of(image: np.ndarray, x0: int, y0: int, size: int) -> np.ndarray:
-    """``image[y0:y0+size, x0:x0+size]``, zero-padded where it leaves the image."""
-    out = np.zeros((size, size), image.dtype)
-    h, w = image.shape
-    xa, ya, xb, yb = max(x0, 0), max(y0, 0), min(x0 + size, w), min(y0 + size, h)
-    if xb > xa and yb > ya:
-        out[ya - y0:yb - y0, xa - x0:xb - x0] = image[ya:yb, xa:xb]
-    return out
-
-
 class RenderScene:
     """A built Mitsuba scene for one slsim scene and world (see module doc)."""
 
@@ -140,8 +117,9 @@ class RenderScene:
         self.cfg = scene
         s, lens = scene.camera.sensor, scene.camera.lens
         self.width, self.height = s.width_px, s.height_px
-        self.etendue = etendue_m2_sr(scene)
-        self.falloff = cos4_falloff(scene)
+        self.camera = CameraModel.from_scene(scene)
+        self.etendue = self.camera.etendue_m2_sr()
+        self.falloff = self.camera.cos4()
         self.window = scene.render.window_px
         #: Passes are refined in windows around the dots (lasers render only
         #: there), unless asked for full frames, the window would not fit in
@@ -165,7 +143,7 @@ class RenderScene:
         self.groups: list[str] = []
         spectra = solar_spectra(scene)
         if spectra is not None:
-            sdir = sun_direction(scene)
+            sdir = sun_direction(scene.environment.sun)
             d[SUN] = {"type": "directional", "direction": (-sdir).tolist(),
                       "irradiance": {"type": "uniform", "value": 1.0}}
             self._add_group(d, SUN, broadband_srf(scene, spectra.direct_normal(BROADBAND_NM)))
@@ -350,7 +328,7 @@ class RenderScene:
                              f"build a new scene for a new elevation")
         self.cfg = self.cfg.model_copy(update={"environment": self.cfg.environment.model_copy(
             update={"sun": sun.model_copy(update={"elevation_deg": elevation_deg, "azimuth_deg": azimuth_deg})})})
-        d = -sun_direction(self.cfg)
+        d = -sun_direction(self.cfg.environment.sun)
         self.params[f"{SUN}.to_world"] = mi.ScalarTransform4f().look_at(
             origin=[0, 0, 0], target=d.tolist(), up=[0, 0, 1] if abs(d[2]) < 0.999 else [0, 1, 0])
         self.params.update()
@@ -420,7 +398,7 @@ class RenderScene:
                                      seed=seed + start), dtype=np.float32)[..., 0] * np.float32(self.etendue)
             for k, (x0, y0, ry0) in enumerate(origins):
                 tile = self._to_output_rows(img[:, k * w:(k + 1) * w], ry0, y0, w)
-                tiles.append(tile * _window_of(self.falloff, x0, y0, w))
+                tiles.append(tile * window_of(self.falloff, x0, y0, w))
         return tiles
 
     def _render_row(self, out_row):
@@ -433,10 +411,7 @@ class RenderScene:
         if self.row_scale == 1:
             return tile
         edges = self._render_row(np.arange(out_y0, out_y0 + out_rows + 1)) - render_y0
-        cum = np.concatenate([np.zeros((1, tile.shape[1])), np.cumsum(tile, axis=0, dtype=np.float64)])
-        knots = np.arange(cum.shape[0])
-        c = np.stack([np.interp(edges, knots, cum[:, j]) for j in range(tile.shape[1])], axis=1)
-        return (np.diff(c, axis=0) / self.row_scale).astype(np.float32)
+        return resample_rows(tile, edges, self.row_scale)
 
     def window_origin(self, centre_px: tuple[float, float]) -> tuple[int, int]:
         """Top-left pixel of the window centred (to the nearest pixel) on ``centre_px``."""

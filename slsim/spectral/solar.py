@@ -20,11 +20,11 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
 from slsim import constants as k
+from slsim.config.models import Atmosphere
 from slsim.spectral.registry import Curve, _make_sd
 
 ORBIT_POSITIONS = ("mean", "perihelion", "aphelion")
@@ -105,29 +105,19 @@ def sd_astm_g173(name: str) -> Curve:
                             "units": "W m^-2 nm^-1", "method": "tabulated", "extrapolation": "zero"})
 
 
-@dataclass(frozen=True)
-class Spectrl2Atmosphere:
-    """Clear-sky inputs of the SPECTRL2 model (defaults: US standard-ish)."""
-
-    surface_pressure_pa: float = 101325.0
-    precipitable_water_cm: float = 1.42
-    ozone_atm_cm: float = 0.344
-    aerosol_turbidity_500nm: float = 0.084
-    ground_albedo: float = 0.2
-    day_of_year: int = 172
-
-
 @functools.lru_cache(maxsize=32)
-def spectrl2_irradiance(elevation_deg: float, atmosphere: Spectrl2Atmosphere | None = None
+def spectrl2_irradiance(elevation_deg: float, atmosphere: Atmosphere | None = None
                         ) -> tuple[Curve, Curve]:
     """Direct-normal and diffuse-horizontal spectra from SPECTRL2 (pvlib).
 
     Returns ``(direct_normal, diffuse_horizontal)`` in W m^-2 nm^-1 for a
-    Sun ``elevation_deg`` above the horizon (Bird & Riordan 1986).
+    Sun ``elevation_deg`` above the horizon [BIRD1986]; ``atmosphere`` is
+    the scene's :class:`~slsim.config.models.Atmosphere` (defaults when
+    omitted).
     """
     import pvlib
 
-    atm = atmosphere or Spectrl2Atmosphere()
+    atm = atmosphere or Atmosphere()
     zenith = 90.0 - elevation_deg
     airmass = pvlib.atmosphere.get_relative_airmass(zenith)
     out = pvlib.spectrum.spectrl2(

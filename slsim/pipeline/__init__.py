@@ -1,0 +1,2 @@
+"""The pipeline: render -> expose -> label, frame after frame (render jobs
+today; datasets and sweeps build on it)."""

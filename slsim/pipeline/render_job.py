@@ -1,0 +1,138 @@
+"""Render a scene into an output set, optionally exposing camera frames.
+
+The set -- ``passes.exr``, ``preview.png``, ``scene.json`` and, with
+``expose``, ``frame.png`` / ``reference.png`` -- is written into a staging
+folder and swapped into place whole (:mod:`slsim.products.atomic`), so a
+killed run never leaves a ``scene.json`` beside another run's passes.
+"""
+
+from __future__ import annotations
+
+import math
+import platform
+from dataclasses import dataclass
+from pathlib import Path
+
+from slsim.config.models import Scene
+from slsim.products.atomic import check_output_dir, committed_directory
+from slsim.products.io import write_dn_frame, write_passes_exr, write_preview_png, write_scene_json
+from slsim.products.passes import EXR_UNITS, nominal_weights
+
+MOTION_METHODS = ("subframes", "image")
+QUALITIES = ("fast", "full")
+
+
+@dataclass(frozen=True)
+class RenderRequest:
+    """What ``slsim render`` was asked for, checked before any work."""
+
+    spp: int | None = None
+    seed: int | None = None
+    quality: str | None = None
+    motion_exposure_s: float | None = None
+    motion_method: str = "subframes"
+    subframes: int = 8
+    expose: bool = False
+
+    def check(self) -> None:
+        """Raise ValueError naming the option for anything impossible."""
+        if self.quality not in (None, *QUALITIES):
+            raise ValueError(f"--quality: must be 'fast' or 'full' (got {self.quality!r})")
+        if self.motion_method not in MOTION_METHODS:
+            raise ValueError(f"--motion-method: must be 'subframes' or 'image' (got {self.motion_method!r})")
+        if self.spp is not None and not is_power_of_4(self.spp):
+            raise ValueError(f"--spp: must be a power of 4 (the dot windows use a low-discrepancy sampler; "
+                             f"got {self.spp})")
+        if self.seed is not None and not 0 <= self.seed < 2**31 - 1:
+            raise ValueError(f"--seed: must be in [0, 2^31 - 2] (got {self.seed})")
+        t = self.motion_exposure_s
+        if t is not None and not (math.isfinite(t) and t >= 0):
+            raise ValueError(f"--motion-blur-s: must be a finite number of seconds >= 0 (got {t})")
+        if self.subframes < 1:
+            raise ValueError(f"subframes: must be >= 1 (got {self.subframes})")
+
+
+def is_power_of_4(n: int) -> bool:
+    return n > 0 and n & (n - 1) == 0 and (n.bit_length() - 1) % 2 == 0
+
+
+def versions() -> dict[str, str]:
+    import drjit
+    import mitsuba
+    import numpy
+
+    import slsim
+
+    return {"slsim": slsim.__version__, "mitsuba": mitsuba.__version__, "drjit": drjit.__version__,
+            "numpy": numpy.__version__, "python": platform.python_version()}
+
+
+def render_scene_passes(scene: Scene, request: RenderRequest, progress=None):
+    """Build the world and the Mitsuba scene, and render every pass (with
+    motion blur when asked); returns ``(RenderScene, Passes)``."""
+    from slsim.render.passes import render_passes
+    from slsim.render.scene import RenderScene
+    from slsim.world import build_world
+
+    if progress:
+        progress("world")
+    world = build_world(scene)
+    if progress:
+        progress("compile")
+    rs = RenderScene(scene, world)
+    seed = scene.render.seed if request.seed is None else request.seed
+    speed = scene.traverse.speed_m_per_s
+    if request.motion_exposure_s and speed > 0:
+        from slsim.render.motion import render_subframes, smear_image_space, translated_pose
+
+        if request.motion_method == "subframes":
+            return rs, render_subframes(rs, request.motion_exposure_s, speed, request.subframes, seed,
+                                        request.quality, request.spp)
+        start = rs.pose
+        rs.set_pose(translated_pose(start, speed * request.motion_exposure_s / 2, scene.rig.yaw_deg))
+        pinhole = render_passes(rs, spp=request.spp, seed=seed, quality=request.quality, distort=False)
+        passes = smear_image_space(rs, pinhole, request.motion_exposure_s, speed)
+        rs.set_pose(start)
+        return rs, passes
+    return rs, render_passes(rs, spp=request.spp, seed=seed, quality=request.quality, progress=progress)
+
+
+def render_to_directory(scene: Scene, out_dir: Path, request: RenderRequest | None = None,
+                        progress=None) -> dict:
+    """Render ``scene`` into ``out_dir`` (see module doc); returns the
+    scene.json record. The output location is checked before any work."""
+    request = request or RenderRequest()
+    request.check()
+    out_dir = check_output_dir(Path(out_dir))
+    rs, passes = render_scene_passes(scene, request, progress)
+    speed = scene.traverse.speed_m_per_s
+    seed = scene.render.seed if request.seed is None else request.seed
+    weights = nominal_weights(scene)
+    record = {
+        "scene": scene.model_dump(mode="json"),
+        "variant": rs.variant,
+        "versions": versions(),
+        "render": {"quality": request.quality or scene.render.quality, "spp_override": request.spp, "seed": seed,
+                   "motion_blur": None if not (request.motion_exposure_s and speed > 0) else
+                   {"exposure_s": request.motion_exposure_s, "speed_m_per_s": speed,
+                    "method": request.motion_method}},
+        "passes": {name: {"units": EXR_UNITS, "nominal_weight": weights[name]} for name in passes.images},
+        "etendue_m2_sr": rs.etendue,
+        "dots": {name: truth.to_record() for name, truth in passes.dots.items()},
+    }
+    if progress:
+        progress("write")
+    with committed_directory(out_dir) as staging:
+        write_passes_exr(staging / "passes.exr", passes.images)
+        write_preview_png(staging / "preview.png", passes.images, weights)
+        if request.expose:
+            from slsim.camera.frames import expose_frames
+
+            pair = expose_frames(scene, passes.images, seed=seed)
+            bits = scene.camera.sensor.adc_bits
+            write_dn_frame(staging / "frame.png", pair.laser_on.dn, bits)
+            write_dn_frame(staging / "reference.png", pair.laser_off.dn, bits)
+            record["frames"] = {"frame.png": "laser on", "reference.png": "laser off",
+                                "exposure_s": pair.exposure_s, "noise_seed": seed}
+        write_scene_json(staging / "scene.json", record)  # the manifest, last
+    return record

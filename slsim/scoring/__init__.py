@@ -1,0 +1,1 @@
+"""Scoring: detections against rendered truth -> tables, curves, verdicts."""
