@@ -1,3 +1,12 @@
+"""Shared fixtures: the shipped scenes, scene variants, built render scenes.
+
+Markers (registered in pyproject.toml): ``render`` for tests that render
+with Mitsuba, ``slow`` for the few that take more than a few seconds.
+``pytest -m "not slow"`` runs the quick set.
+"""
+
+from __future__ import annotations
+
 from pathlib import Path
 
 import pytest
@@ -6,12 +15,73 @@ ROOT = Path(__file__).resolve().parents[1]
 SCENES = ROOT / "scenes"
 
 
+def load(name: str):
+    from slsim.config import load_scene
+
+    return load_scene(SCENES / f"{name}.yaml")
+
+
+class SceneKit:
+    """Factories for test scenes (a fixture, so tests need no imports)."""
+
+    root = ROOT
+    scenes_dir = SCENES
+
+    @staticmethod
+    def load(name: str):
+        return load(name)
+
+    @staticmethod
+    def variant(name: str, **overrides):
+        """A shipped scene on flat ground (``world: {seed: 0}``) with dotted
+        overrides, e.g. ``variant("pixl_dense", **{"leds.enabled": True})``."""
+        from slsim.config.models import Scene
+
+        raw = load(name).model_dump()
+        raw["world"] = {"seed": 0}
+        for path, value in overrides.items():
+            node, keys = raw, path.split(".")
+            for k in keys[:-1]:
+                node = node[int(k)] if k.isdigit() else node[k]
+            node[int(keys[-1]) if keys[-1].isdigit() else keys[-1]] = value
+        return Scene.model_validate(raw)
+
+    @staticmethod
+    def small(scene, width: int, height: int, keep_fov: bool = True):
+        """The same scene on a smaller sensor; ``keep_fov`` scales the focal
+        length so the field of view (and so cos^4 and every off-axis term)
+        stays the real one."""
+        from slsim.config.models import Scene
+
+        raw = scene.model_dump()
+        s = raw["camera"]["sensor"]
+        if keep_fov:
+            raw["camera"]["lens"]["focal_length_mm"] *= width / s["width_px"]
+        s["width_px"], s["height_px"] = width, height
+        return Scene.model_validate(raw)
+
+    @staticmethod
+    def build(scene):
+        from slsim.render.scene import RenderScene
+        from slsim.world import build_world
+
+        return RenderScene(scene, build_world(scene))
+
+
+@pytest.fixture(scope="session")
+def scene_kit() -> SceneKit:
+    return SceneKit()
+
+
 @pytest.fixture(scope="session")
 def scene_dir() -> Path:
     return SCENES
 
 
-def load(name: str):
-    from slsim.config import load_scene
+@pytest.fixture(scope="session")
+def renderer():
+    """The Mitsuba variant, chosen once (skips the test without Mitsuba)."""
+    pytest.importorskip("mitsuba")
+    from slsim.render.variant import ensure_variant
 
-    return load_scene(SCENES / f"{name}.yaml")
+    return ensure_variant()

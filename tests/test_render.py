@@ -160,11 +160,11 @@ def test_dot_energy_equals_beam_power_times_brdf_etendue_and_srf(night_dots):
     phi the dot's angle off the optical axis (within 3 %)."""
     from slsim.physics import radiometry as rad
     from slsim.render.response import laser_srf
-    from slsim.render.scene import beam_powers_w
+    from slsim.render.builder import beam_powers_w
 
     scene, rs, passes = night_dots
     proj = scene.projectors[0]
-    powers = beam_powers_w(proj, scene.world.seed)
+    powers = beam_powers_w(proj)
     dots = passes.dots["laser_laser"]
     wl, srf = laser_srf(scene, proj)
     rho = 0.08
@@ -257,7 +257,7 @@ def test_pixl_grid_centroids_and_energy_on_the_calibration_plane():
     from slsim.physics import radiometry as rad
     from slsim.render.passes import render_passes
     from slsim.render.response import laser_srf
-    from slsim.render.scene import beam_powers_w
+    from slsim.render.builder import beam_powers_w
 
     scene = _scene("pixl_dense", **{"world.target": {"kind": "plane"}})
     rs = _build(scene)
@@ -265,7 +265,7 @@ def test_pixl_grid_centroids_and_energy_on_the_calibration_plane():
     dots = passes.dots["laser_dense"]
     assert dots.visible.sum() == 15
     proj = scene.projectors[0]
-    powers = beam_powers_w(proj, scene.world.seed)
+    powers = beam_powers_w(proj)
     wl, srf = laser_srf(scene, proj)
     a_a = rad.aperture_area_m2(12e-3, 16)
     w = rs.window

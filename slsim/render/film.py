@@ -6,14 +6,16 @@ Pure numpy on the images a render returns (no Mitsuba here):
   rendered on a square grid of pitch p_x with enough rows to cover it, then
   box-resampled in y, each output row the exact integral of the
   piecewise-constant render rows it covers;
-* :func:`apply_distortion` -- resample a pinhole pass onto the distorted
-  pixel grid, conserving energy (each output pixel takes the pinhole
-  density at its source point times the pixel's pinhole-plane area,
-  1 / |J| of the distortion's Jacobian);
+* :func:`apply_distortion` -- carry a pinhole pass onto the distorted
+  pixel grid by splatting sub-pixels through the forward model, which
+  conserves every dot's energy and centroid;
 * :func:`window_of` -- a zero-padded window of an image.
 """
 
 from __future__ import annotations
+
+import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -52,15 +54,74 @@ def resample_rows(tile: np.ndarray, edges_render_rows: np.ndarray, row_scale: fl
     return (np.diff(c, axis=0) / row_scale).astype(np.float32)
 
 
-def apply_distortion(image: np.ndarray, camera: CameraModel) -> np.ndarray:
-    """Resample a pinhole image onto the distorted pixel grid (bilinear),
-    dividing by the distortion's areal magnification so a dot's summed
-    rate is the same with and without distortion."""
-    from scipy.ndimage import map_coordinates
+def apply_distortion(image: np.ndarray, camera: CameraModel, subdivisions: int | None = None) -> np.ndarray:
+    """Carry a pinhole image onto the distorted pixel grid, conserving energy.
 
+    Each pinhole pixel is cut into n x n sub-pixels; each sub-pixel's share
+    of the rate goes through the forward distortion model and is splatted
+    bilinearly onto the distorted grid. Every share lands somewhere with
+    weights summing to one, so a dot's summed rate (and its centroid) are
+    the same with and without distortion; only light pushed off the sensor
+    is lost. ``n`` defaults to twice the largest linear magnification, so
+    sub-pixels land at most half a pixel apart (no moire on smooth light).
+    """
     if camera.distortion is None:
         return image
-    u, v = camera.pixel_centres()
-    src = camera.undistort(np.stack([u, v], axis=-1))
-    values = map_coordinates(image, [src[..., 1] - 0.5, src[..., 0] - 0.5], order=1, mode="constant", cval=0.0)
-    return (values / camera.distortion_jacobian(src)).astype(np.float32)
+    h, w = image.shape
+    if subdivisions is None:
+        corners = np.array([[0.5, 0.5], [w - 0.5, 0.5], [0.5, h - 0.5], [w - 0.5, h - 0.5], [w / 2, h / 2]])
+        subdivisions = max(2, int(math.ceil(2 * math.sqrt(camera.distortion_jacobian(corners).max()))))
+    n = subdivisions
+    rows, cols = np.nonzero(image)
+    values = image[rows, cols].astype(np.float64) / (n * n)
+    out = np.zeros(h * w)
+    for oy in (np.arange(n) + 0.5) / n:
+        for ox in (np.arange(n) + 0.5) / n:
+            uv = camera.distort(np.column_stack([cols + ox, rows + oy]))
+            x, y = uv[:, 0] - 0.5, uv[:, 1] - 0.5  # in pixel-centre units
+            x0, y0 = np.floor(x), np.floor(y)
+            fx, fy = x - x0, y - y0
+            for dx, dy, wgt in ((0, 0, (1 - fx) * (1 - fy)), (1, 0, fx * (1 - fy)),
+                                (0, 1, (1 - fx) * fy), (1, 1, fx * fy)):
+                xi, yi = x0.astype(np.int64) + dx, y0.astype(np.int64) + dy
+                ok = (xi >= 0) & (xi < w) & (yi >= 0) & (yi < h)
+                out += np.bincount(yi[ok] * w + xi[ok], weights=values[ok] * wgt[ok], minlength=h * w)
+    return out.reshape(h, w).astype(np.float32)
+
+
+@dataclass(frozen=True)
+class RenderGrid:
+    """The square-pixel grid Mitsuba renders on (pitch p_x), covering a
+    sensor of ``height`` rows of pitch p_y = ``row_scale`` p_x, centred."""
+
+    width: int
+    height: int
+    row_scale: float
+
+    @classmethod
+    def from_camera(cls, camera: CameraModel) -> "RenderGrid":
+        return cls(camera.width_px, camera.height_px, camera.pixel_pitch_y_m / camera.pixel_pitch_x_m)
+
+    @property
+    def square(self) -> bool:
+        return self.row_scale == 1
+
+    def rows_for(self, out_rows: int) -> int:
+        """Render rows that cover ``out_rows`` output rows wherever they sit."""
+        return out_rows if self.square else int(math.ceil(out_rows * self.row_scale)) + 2
+
+    @property
+    def render_height(self) -> int:
+        return self.rows_for(self.height)
+
+    def render_row(self, out_row):
+        """Render-grid row coordinate of an output-grid row boundary."""
+        return (np.asarray(out_row, float) - self.height / 2) * self.row_scale + self.render_height / 2
+
+    def to_output_rows(self, tile: np.ndarray, render_y0: int, out_y0: int, out_rows: int) -> np.ndarray:
+        """Box-resample a tile whose first row is render row ``render_y0``
+        onto ``out_rows`` output rows from ``out_y0`` (identity when square)."""
+        if self.square:
+            return tile
+        edges = self.render_row(np.arange(out_y0, out_y0 + out_rows + 1)) - render_y0
+        return resample_rows(tile, edges, self.row_scale)

@@ -34,41 +34,39 @@ def window_centres(rs: RenderScene, dots: dict[str, DotTruth]) -> np.ndarray:
     return np.array(centres).reshape(-1, 2)
 
 
-def paste_windows(rs: RenderScene, frame: np.ndarray, group: str, centres: np.ndarray, spp: int | None,
-                  seed: int, group_index: int, quality: str | None = None) -> np.ndarray:
-    """Render ``group`` in a window at each centre and paste it over ``frame``."""
-    if len(centres) == 0:
-        return frame
-    tiles = rs.render_windows(group, centres, spp=spp, seed=_pass_seed(seed, group_index, 1), quality=quality)
-    for (u, v), tile in zip(centres, tiles):
-        paste(frame, tile, *rs.window_origin((u, v)))
-    return frame
-
-
 def render_passes(rs: RenderScene, spp: int | None = None, seed: int | None = None,
                   quality: str | None = None, progress=None, distort: bool = True) -> Passes:
     """Every light group of ``rs`` at its current pose.
 
-    Each group is rendered over the full frame (ambient light; lasers only
-    with ``render.laser_full_frame``) and in windows pasted over it: an
-    ambient pass around every ray-cast dot of every projector, a laser pass
-    around its own dots (its light is nowhere else). ``spp`` overrides
+    Ambient groups (Sun, sky, LEDs) are rendered over the full frame and,
+    refined, in the scene's fixed bands around the beams' epipolar rows
+    (:mod:`slsim.render.bands`): where the dots land never changes how an
+    ambient pixel is sampled. Laser groups are rendered in a window around
+    each of their own ray-cast dots (their light is nowhere else), or over
+    the full frame with ``render.laser_full_frame``. ``spp`` overrides
     every sample count of the scene's ``render`` section (a power of 4, for
-    the windows' ldsampler). ``progress`` is an optional callable(name)
-    called per pass. ``distort=False`` returns the pinhole passes (for
-    image-space post-processing before the lens distortion).
+    the low-discrepancy sampler). ``progress`` is an optional
+    callable(name) called per pass. ``distort=False`` returns the pinhole
+    passes (for image-space post-processing before the lens distortion).
     """
     seed = rs.cfg.render.seed if seed is None else seed
     out = Passes({}, cast_all_dots(rs))
-    centres = window_centres(rs, out.dots) if rs.dot_windows else np.zeros((0, 2))
     for gi, group in enumerate(rs.groups):
         if progress:
             progress(group)
-        if rs.frame_sensor[group] is not None:
-            img = rs.render_group(group, spp=spp, seed=_pass_seed(seed, gi), quality=quality)
+        frame_seed, refine_seed = _pass_seed(seed, gi), _pass_seed(seed, gi, 1)
+        if rs.sensor(group, "frame") is not None:
+            img = rs.render_group(group, spp=spp, seed=frame_seed, quality=quality)
         else:
             img = np.zeros((rs.height, rs.width), np.float32)
-        own = window_centres(rs, {group: out.dots[group]}) if group in out.dots and rs.dot_windows else None
-        img = paste_windows(rs, img, group, centres if own is None else own, spp, seed, gi, quality)
+        if group in rs.projectors:
+            centres = window_centres(rs, {group: out.dots[group]}) if rs.dot_windows else np.zeros((0, 2))
+            if len(centres):
+                tiles = rs.render_windows(group, centres, spp=spp, seed=refine_seed, quality=quality)
+                for centre, tile in zip(centres, tiles):
+                    paste(img, tile, *rs.window_origin(centre))
+        else:
+            for x0, y0, tile in rs.render_bands(group, spp=spp, seed=refine_seed, quality=quality):
+                paste(img, tile, x0, y0)
         out.images[group] = apply_distortion(img, rs.camera) if distort else img
     return out

@@ -8,6 +8,11 @@ a variant is set.
 (``model = lunar_lambert``) or L = 0 (``model = lambertian``), albedo from
 a spectral texture times an optional per-vertex ``vertex_albedo_scale``.
 
+``slsim_led`` (emitter): a point source with a generalised Lambertian
+intensity profile, I(theta) = I0 cos^m(theta) about its axis, m set by the
+full angle at half intensity (m = 1 for a 120 deg LED) [MORENO2008]: the
+LED bank of seed 001 Sec II, E = I(theta) cos(i) / d^2 on the target.
+
 ``slsim_beams`` (emitter): N collimated Gaussian beams (seed 001 Sec II),
 a delta-direction emitter. For a shading point it returns the irradiance
 of the beam whose normalised transverse distance is smallest, normal to
@@ -186,6 +191,78 @@ def register() -> None:
         def to_string(self):
             return f"GaussianBeams[{self.count} beams]"
 
+    class LedSource(mi.Emitter):
+        def __init__(self, props):
+            mi.Emitter.__init__(self, props)
+            self.m_flags = mi.EmitterFlags.DeltaPosition
+            self.intensity = float(props.get("intensity_w_per_sr"))
+            self.exponent = float(props.get("exponent"))
+            parse = lambda key: np.array([float(v) for v in str(props.get(key)).split(",")])  # noqa: E731
+            self.set_frame(parse("position"), parse("axis"))
+
+        def set_frame(self, position, axis):
+            """New position and axis (a new pose), without recompiling: JIT
+            variants gather them from one-element arrays in the kernel."""
+            axis = np.asarray(axis, float) / np.linalg.norm(axis)
+            self._np = (np.asarray(position, float), axis)
+            if jit:
+                self._pos = [mi.Float(np.float32([c])) for c in self._np[0]]
+                self._axis = [mi.Float(np.float32([c])) for c in self._np[1]]
+
+        def _frame(self):
+            if not jit:
+                return mi.Point3f(*self._np[0]), mi.Vector3f(*self._np[1])
+            zero = mi.UInt32(0)
+            g = lambda a: [dr.gather(mi.Float, c, zero) for c in a]  # noqa: E731
+            return mi.Point3f(*g(self._pos)), mi.Vector3f(*g(self._axis))
+
+        def sample_direction(self, it, sample, active=True):
+            pos, axis = self._frame()
+            d = pos - it.p
+            dist = dr.norm(d)
+            d = d / dist
+            cos_theta = dr.maximum(-dr.dot(d, axis), 0.0)
+            value = self.intensity * dr.power(cos_theta, self.exponent) / (dist * dist)
+            ds = mi.DirectionSample3f()
+            ds.p = pos
+            ds.n = axis
+            ds.uv = mi.Point2f(0.0)
+            ds.time = it.time
+            ds.pdf = mi.Float(1.0)
+            ds.delta = mi.Bool(True)
+            ds.d = d
+            ds.dist = dist
+            ds.emitter = mi.EmitterPtr(self) if jit else self
+            return ds, mi.Spectrum(dr.select(active & (cos_theta > 0), value, 0.0))
+
+        def pdf_direction(self, it, ds, active=True):
+            return mi.Float(0.0)
+
+        def eval_direction(self, it, ds, active=True):
+            return mi.Spectrum(0.0)
+
+        def eval(self, si, active=True):
+            return mi.Spectrum(0.0)
+
+        def sample_ray(self, time, sample1, sample2, sample3, active=True):
+            return mi.Ray3f(), mi.Spectrum(0.0)
+
+        def sample_wavelengths(self, si, sample, active=True):
+            return mi.Spectrum(0.0), mi.Spectrum(0.0)
+
+        def bbox(self):
+            return mi.ScalarBoundingBox3f()
+
+        def traverse(self, callback):
+            mi.Emitter.traverse(self, callback)  # sampling_weight; the frame moves by set_frame()
+
+        def parameters_changed(self, keys):
+            mi.Emitter.parameters_changed(self, keys)
+
+        def to_string(self):
+            return f"LedSource[I0={self.intensity:g} W/sr, m={self.exponent:g}]"
+
     mi.register_bsdf("slsim_photometric", lambda props: PhotometricBSDF(props))
+    mi.register_emitter("slsim_led", lambda props: LedSource(props))
     mi.register_emitter("slsim_beams", lambda props: GaussianBeams(props))
     _registered = True

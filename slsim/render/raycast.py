@@ -32,10 +32,10 @@ def _intersect(scene, origins: np.ndarray, directions: np.ndarray):
 
 
 def cast_dots(render_scene, projector: Projector) -> DotTruth:
-    from slsim.render.scene import beam_state
+    from slsim.render.builder import beam_state
 
     rs = render_scene
-    st = beam_state(projector, rs.pose, rs.cfg.world.seed)
+    st = beam_state(projector, rs.pose)
     hit, t = _intersect(rs.scene, st.origins_m, st.directions)
     # Refine in double precision: one step along the float32 hit distance is
     # already exact to ~1e-7 m; the hit point is taken in float64.

@@ -89,8 +89,11 @@ def _backstop(scene: Scene, hf: Heightfield) -> Body:
     p0, h = central_ground_point(scene.rig), FLAT_GROUND_HALF_SIZE_M
     xs, ys = np.array([p0[0] - h, p0[0] + h]), np.array([p0[1] - h, p0[1] + h])
     X, Y = np.meshgrid(xs, ys)
-    z = _plane_height(scene)(X, Y) + (hf.z_m.min() - _plane_height(scene)(*np.meshgrid(hf.x_m, hf.y_m)).min())
-    plane = Heightfield(xs, ys, z - BACKSTOP_DEPTH_M, np.ones((2, 2)))
+    plane = _plane_height(scene)
+    # Lowest point of the terrain relative to its mean plane (not the lowest
+    # height minus the plane's lowest height, which differ on a slope).
+    drop = np.min(hf.z_m - plane(*np.meshgrid(hf.x_m, hf.y_m)))
+    plane = Heightfield(xs, ys, plane(X, Y) + drop - BACKSTOP_DEPTH_M, np.ones((2, 2)))
     return Body("backstop", plane.to_mesh(), surf.material, surf.albedo)
 
 
@@ -135,8 +138,7 @@ def _pixl_target(scene: Scene) -> list[Body]:
     frame = targets.target_frame(central_ground_point(scene.rig), scene.terrain.normal)
     surf = scene.terrain.surface
     if t.kind == "edge":
-        bright = surf.albedo if isinstance(surf.albedo, (int, float)) else 0.25
-        parts = [(m, a) for m, a in targets.edge_target(t, float(bright))]
+        parts = targets.edge_target(t, surf.albedo)
     elif t.kind == "step":
         parts = [(m, surf.albedo) for m in targets.step_target(t)]
     elif t.kind == "abraded_basalt":

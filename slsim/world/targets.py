@@ -12,7 +12,7 @@ import math
 import numpy as np
 import trimesh
 
-from slsim.config.models import PixlTarget
+from slsim.config.models import PixlTarget, SpectrumRef
 from slsim.world.heightfield import fbm_surface, grid_mesh
 
 
@@ -47,8 +47,10 @@ def _clip_half_plane(size: float, angle_rad: float, offset: tuple[float, float],
     return trimesh.Trimesh(verts, faces, process=False)
 
 
-def edge_target(t: PixlTarget, bright_albedo: float) -> list[tuple[trimesh.Trimesh, float]]:
-    """Black/white halves with an exactly sharp boundary (seed 001 Fig. 14)."""
+def edge_target(t: PixlTarget, bright_albedo: SpectrumRef) -> list[tuple[trimesh.Trimesh, SpectrumRef]]:
+    """Black/white halves with an exactly sharp boundary (seed 001 Fig. 14):
+    the bright half has the surface's albedo (a number or a curve name), the
+    dark half ``t.dark_albedo``."""
     a = math.radians(t.edge_angle_deg)
     out = []
     for keep, albedo in ((True, bright_albedo), (False, t.dark_albedo)):
