@@ -1,7 +1,8 @@
 """Detector chain: photo-electron rates [e-/s] -> the DN frames a camera gives.
 
 An ordered chain of named physical stages (after Pyxel), each switchable
-in the scene's ``camera.detector.stages`` and named as EMVA 1288 does:
+in the scene's ``camera.detector.stages`` and named as EMVA 1288 does
+[EMVA1288]:
 
     exposure -> PRNU -> dark current (DSNU, hot pixels; doubling
     temperature) -> shot noise (photo and dark charge in one Poisson draw)
@@ -9,11 +10,12 @@ in the scene's ``camera.detector.stages`` and named as EMVA 1288 does:
     and black offset -> N-bit ADC (rounding, saturation)
 
 Pure numpy: every random draw comes from a ``numpy.random.Generator``
-passed in; the sensor's fixed patterns come from their own seed.
+passed in; each of the sensor's fixed patterns comes from its own stream
+of the sensor's seed.
 """
 
 from slsim.camera.chain import DetectorModel, FixedPattern, Frame, expose, fixed_pattern
-from slsim.camera.exposure import auto_exposure_s, combine_passes
+from slsim.camera.exposure import PassError, auto_exposure_s, combine_passes
 
-__all__ = ["DetectorModel", "FixedPattern", "Frame", "auto_exposure_s", "combine_passes", "expose",
+__all__ = ["DetectorModel", "FixedPattern", "Frame", "PassError", "auto_exposure_s", "combine_passes", "expose",
            "fixed_pattern"]

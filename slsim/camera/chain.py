@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from slsim.config.models import Scene, Stages
-from slsim.physics.sensor import scene_dark_current_e_per_s, system_gain_dn_per_e
+from slsim.physics.sensor import adc_max_code, quantisation_noise_e, scene_dark_current_e_per_s, system_gain_dn_per_e
 
 
 @dataclass(frozen=True)
@@ -29,7 +31,13 @@ class DetectorModel:
 
     @property
     def max_dn(self) -> int:
-        return 2**self.adc_bits - 1
+        """The ADC's top code, 2^N - 1."""
+        return adc_max_code(self.adc_bits)
+
+    @property
+    def quantisation_noise_e(self) -> float:
+        """Quantisation noise of one code step 1/K, 1 / (K sqrt 12) [e-] [EMVA1288]."""
+        return quantisation_noise_e(self.gain_dn_per_e)
 
     @classmethod
     def from_scene(cls, scene: Scene) -> "DetectorModel":
@@ -50,15 +58,34 @@ class FixedPattern:
     hot: np.ndarray
 
 
+#: Keys of the fixed patterns' random streams: each pattern draws from its
+#: own stream, so switching one pattern on or off leaves the others alone.
+PATTERN_STREAMS = {"prnu": 1, "dsnu": 2, "hot_pixels": 3}
+
+
+def pattern_rng(fixed_pattern_seed: int, pattern: str) -> np.random.Generator:
+    """The random stream of one fixed pattern (a key of ``PATTERN_STREAMS``)
+    of the sensor with ``fixed_pattern_seed``."""
+    return np.random.default_rng([fixed_pattern_seed, 0x5EED, PATTERN_STREAMS[pattern]])
+
+
 def fixed_pattern(model: DetectorModel, shape: tuple[int, int]) -> FixedPattern:
-    """The sensor's PRNU gain map (mean 1, std ``prnu``) and dark-current
-    map (mean D(T), std ``dsnu`` D(T), hot pixels at their own rate), drawn
-    from ``fixed_pattern_seed`` so every frame of a sensor shares them."""
-    rng = np.random.default_rng([model.fixed_pattern_seed, 0x5EED])
-    gain = 1.0 + model.prnu * rng.standard_normal(shape) if model.prnu else np.ones(shape)
-    dark = model.dark_current_e_per_s * (1.0 + model.dsnu * rng.standard_normal(shape)) if model.dsnu else \
-        np.full(shape, model.dark_current_e_per_s)
-    hot = rng.random(shape) < model.hot_pixel_fraction if model.hot_pixel_fraction else np.zeros(shape, bool)
+    """The sensor's PRNU gain map (mean 1, std ``prnu``), dark-current map
+    (mean D(T), std ``dsnu`` D(T)) and hot-pixel mask (each pixel hot with
+    probability ``hot_pixel_fraction``) [EMVA1288].
+
+    Every frame of a sensor shares them: each map is drawn from its own
+    stream of ``fixed_pattern_seed`` (``pattern_rng``)."""
+    seed = model.fixed_pattern_seed
+    gain = np.ones(shape)
+    if model.prnu:
+        gain += model.prnu * pattern_rng(seed, "prnu").standard_normal(shape)
+    dark = np.full(shape, float(model.dark_current_e_per_s))
+    if model.dsnu:
+        dark *= 1.0 + model.dsnu * pattern_rng(seed, "dsnu").standard_normal(shape)
+    hot = np.zeros(shape, bool)
+    if model.hot_pixel_fraction:
+        hot = pattern_rng(seed, "hot_pixels").random(shape) < model.hot_pixel_fraction
     return FixedPattern(np.clip(gain, 0.0, None), np.clip(dark, 0.0, None), hot)
 
 
@@ -91,30 +118,132 @@ def shot_noise(mean_e: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     return rng.poisson(mean_e)
 
 
-def bloom_columns(charge_e: np.ndarray, full_well_e: float, max_iterations: int = 10_000) -> tuple[np.ndarray, float]:
-    """Full-well clipping with blooming along CCD columns.
+def bloom_columns(charge_e: np.ndarray, full_well_e: float) -> tuple[np.ndarray, float]:
+    """Full-well clipping with blooming along CCD columns [JANESICK2001].
 
-    Charge above the full well spills half up and half down the column,
-    repeatedly, until no pixel holds more than the full well. Charge is
-    conserved except what spills off the top or bottom of the array,
-    which is returned as the second value [e-]."""
-    cols = np.flatnonzero((charge_e > full_well_e).any(axis=0))
-    if cols.size == 0:
+    Charge above the full well spills half up and half down its column,
+    over and over; this returns that process's limit exactly. In the limit
+    the over-full pixels, and those the spill fills, form runs of full
+    pixels along each column, and the excess of a run leaves through its
+    two ends as a symmetric random walk would (gambler's ruin): a run of
+    rows ``a..b`` holding e(x) = q(x) - full well at row x sends
+
+        down = sum_x e(x) (x - a + 1) / (b - a + 2),   up = sum_x e(x) - down
+
+    into the pixels just below (row b + 1) and above (row a - 1) it. A
+    pixel that this pushes over the full well joins the run (runs that
+    meet merge), until no pixel outside a run is over the full well. The limit
+    of the spilling does not depend on the order in which pixels spill (it
+    is a divisible sandpile, Levine and Peres 2009), so growing the runs
+    this way reaches it.
+
+    Charge is conserved except what spills off the top or bottom of the
+    array, returned as the second value [e-]; no pixel ends above the full
+    well. ``charge_e`` is (rows, columns) and finite; it is returned as is
+    when no pixel is over the full well.
+    """
+    q = np.asarray(charge_e)
+    if q.size == 0 or not q.max() > full_well_e:
         return charge_e, 0.0
-    q = np.array(charge_e, np.float64)
-    lost = 0.0
-    sub = q[:, cols]
-    for _ in range(max_iterations):
-        excess = np.clip(sub - full_well_e, 0.0, None)
-        if not excess.any():
+    cols = np.flatnonzero((q > full_well_e).any(axis=0))
+    spilled, lost = _spill_lines(np.ascontiguousarray(q[:, cols].T, np.float64), full_well_e)
+    out = np.array(q, np.float64)
+    out[:, cols] = spilled.T
+    return out, lost
+
+
+class _Runs(NamedTuple):
+    """Runs of full pixels, one entry per run, sorted by line then row:
+    rows ``a..b`` of line ``line``."""
+
+    line: np.ndarray
+    a: np.ndarray
+    b: np.ndarray
+
+
+class _Ends(NamedTuple):
+    """What the runs send out of their ends: ``up`` into row a - 1 and
+    ``down`` into row b + 1 [e-]; the charge those pixels then hold
+    (``above``, ``below``; from both sides where two runs share it); and
+    whether those pixels exist (``has_above``, ``has_below``) or the
+    charge leaves the array."""
+
+    up: np.ndarray
+    down: np.ndarray
+    above: np.ndarray
+    below: np.ndarray
+    has_above: np.ndarray
+    has_below: np.ndarray
+
+
+def _spill_lines(q: np.ndarray, full_well_e: float) -> tuple[np.ndarray, float]:
+    """``bloom_columns`` along the lines (here: rows) of a float (lines, n)
+    array: grow the runs until their ends stay at or below the full well."""
+    excess = q - full_well_e
+    sums = np.zeros((2, q.shape[0], q.shape[1] + 1))
+    np.cumsum(excess, axis=1, out=sums[0, :, 1:])
+    np.cumsum(excess * np.arange(q.shape[1]), axis=1, out=sums[1, :, 1:])
+    runs = _runs(excess > 0)
+    while True:
+        ends = _run_ends(q, sums, runs)
+        grow_up = ends.has_above & (ends.above > full_well_e)
+        grow_down = ends.has_below & (ends.below > full_well_e)
+        if not (grow_up.any() or grow_down.any()):
             break
-        sub -= excess
-        half = excess / 2
-        lost += half[0].sum() + half[-1].sum()
-        sub[1:] += half[:-1]
-        sub[:-1] += half[1:]
-    q[:, cols] = sub
-    return q, lost
+        runs = _merge_runs(_Runs(runs.line, runs.a - grow_up, runs.b + grow_down))
+    out = q.copy()
+    out[_run_mask(runs, q.shape)] = full_well_e
+    out[runs.line[ends.has_below], runs.b[ends.has_below] + 1] = ends.below[ends.has_below]
+    out[runs.line[ends.has_above], runs.a[ends.has_above] - 1] = ends.above[ends.has_above]
+    return out, float(ends.down[~ends.has_below].sum() + ends.up[~ends.has_above].sum())
+
+
+def _runs(mask: np.ndarray) -> _Runs:
+    """Maximal runs of True along each line of a (lines, n) mask."""
+    padded = np.zeros((mask.shape[0], mask.shape[1] + 2), np.int8)
+    padded[:, 1:-1] = mask
+    step = np.diff(padded, axis=1)
+    line, first = np.nonzero(step == 1)
+    _, after = np.nonzero(step == -1)
+    return _Runs(line, first, after - 1)
+
+
+def _run_ends(q: np.ndarray, sums: np.ndarray, runs: _Runs) -> _Ends:
+    """Gambler's ruin of each run's excess to its two ends, from the prefix
+    sums (a leading zero per line) of the excess e and of x e."""
+    line, a, b = runs
+    n = q.shape[1]
+    s0 = sums[0, line, b + 1] - sums[0, line, a]
+    s1 = sums[1, line, b + 1] - sums[1, line, a]
+    down = (s1 - (a - 1) * s0) / (b - a + 2)
+    up = s0 - down
+    # A pixel between two runs is filled from both.
+    shared = (line[1:] == line[:-1]) & (a[1:] - b[:-1] == 2)
+    into_above, into_below = up.copy(), down.copy()
+    into_above[1:] += np.where(shared, down[:-1], 0.0)
+    into_below[:-1] += np.where(shared, up[1:], 0.0)
+    above = q[line, np.maximum(a - 1, 0)] + into_above
+    below = q[line, np.minimum(b + 1, n - 1)] + into_below
+    return _Ends(up, down, above, below, a > 0, b + 1 < n)
+
+
+def _merge_runs(runs: _Runs) -> _Runs:
+    """Merge sorted runs of one line that overlap or touch."""
+    line, a, b = runs
+    new = np.ones(line.size, bool)
+    new[1:] = (line[1:] != line[:-1]) | (a[1:] > b[:-1] + 1)
+    if new.all():
+        return runs
+    starts = np.flatnonzero(new)
+    return _Runs(line[starts], a[starts], np.maximum.reduceat(b, starts))
+
+
+def _run_mask(runs: _Runs, shape: tuple[int, int]) -> np.ndarray:
+    """Boolean (lines, n) mask of the runs."""
+    edges = np.zeros((shape[0], shape[1] + 1), np.int32)
+    np.add.at(edges, (runs.line, runs.a), 1)
+    np.add.at(edges, (runs.line, runs.b + 1), -1)
+    return np.cumsum(edges, axis=1)[:, :-1] > 0
 
 
 def read_noise(charge_e: np.ndarray, sigma_e: float, rng: np.random.Generator) -> np.ndarray:
@@ -128,8 +257,12 @@ def to_dn(charge_e: np.ndarray, gain_dn_per_e: float, offset_dn: float) -> np.nd
 
 
 def adc(signal_dn: np.ndarray, bits: int) -> np.ndarray:
-    """N-bit ADC: round to the nearest code, saturate to [0, 2^N - 1]."""
-    return np.clip(np.floor(signal_dn + 0.5), 0, 2**bits - 1).astype(np.uint16)
+    """N-bit ADC: round to the nearest code, saturate to [0, 2^N - 1].
+
+    One code is one DN, 1/K electrons at system gain K; at the full-scale
+    gain K = (2^N - 1) / full well the top code is the full well
+    (``slsim.physics.sensor``; seed 001 Sec II, [EMVA1288])."""
+    return np.clip(np.floor(signal_dn + 0.5), 0, adc_max_code(bits)).astype(np.uint16)
 
 
 # --------------------------------------------------------------------------- chain
@@ -143,13 +276,24 @@ class Frame:
     charge_lost_e: float
 
 
+def check_exposure_s(exposure_s: float) -> float:
+    """``exposure_s`` as a float, refused unless finite and >= 0 [s]."""
+    t = float(exposure_s)
+    if not (math.isfinite(t) and t >= 0):
+        raise ValueError(f"exposure_s must be a finite number of seconds >= 0 (got {exposure_s!r})")
+    return t
+
+
 def expose(rate_e_per_s: np.ndarray, exposure_s: float, model: DetectorModel, rng: np.random.Generator,
            pattern: FixedPattern | None = None) -> Frame:
     """Run the detector chain on a photo-electron-rate image."""
-    if exposure_s < 0:
-        raise ValueError(f"exposure_s must be >= 0 (got {exposure_s})")
+    exposure_s = check_exposure_s(exposure_s)
     st = model.stages
-    pattern = pattern or fixed_pattern(model, np.shape(rate_e_per_s))
+    if pattern is None:
+        pattern = fixed_pattern(model, np.shape(rate_e_per_s))
+    elif pattern.gain.shape != np.shape(rate_e_per_s):
+        raise ValueError(f"fixed pattern of shape {pattern.gain.shape} for an image of shape "
+                         f"{np.shape(rate_e_per_s)}")
     q = photo_electrons_mean(rate_e_per_s, exposure_s, pattern.gain if (st.prnu and model.prnu) else None)
     if st.dark_current:
         q += dark_charge_mean(dark_current_map(model, pattern, st.hot_pixels), exposure_s)

@@ -7,14 +7,29 @@ import numpy as np
 from slsim.camera.chain import DetectorModel
 
 
+class PassError(ValueError):
+    """The passes do not hold what the scene needs."""
+
+
 def combine_passes(passes: dict[str, np.ndarray], weights: dict[str, float]) -> np.ndarray:
-    """Weighted sum of passes [e-/s]; a pass missing from ``weights`` has weight 1."""
-    shape = next(iter(passes.values())).shape
-    out = np.zeros(shape, np.float64)
+    """Weighted sum of passes [e-/s] (``slsim.products.passes``).
+
+    Every pass needs a weight -- a light left out must be weighted 0, not
+    added by default -- and a light with a non-zero weight needs its pass;
+    either is a ``PassError``."""
+    if not passes:
+        raise PassError("no passes to combine")
+    unweighted = sorted(set(passes) - set(weights))
+    if unweighted:
+        raise PassError(f"no weight for pass(es) {', '.join(unweighted)}; weights given for "
+                        f"{', '.join(sorted(weights)) or 'none'}")
+    absent = sorted(name for name, w in weights.items() if w and name not in passes)
+    if absent:
+        raise PassError(f"weighted pass(es) {', '.join(absent)} not among {', '.join(sorted(passes))}")
+    out = np.zeros(np.shape(next(iter(passes.values()))), np.float64)
     for name, img in passes.items():
-        w = weights.get(name, 1.0)
-        if w:
-            out += w * img
+        if weights[name]:
+            out += weights[name] * img
     return out
 
 

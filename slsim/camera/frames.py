@@ -3,36 +3,79 @@ seed 001 Sec IV use both), each with its own noise draw."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from slsim.camera.chain import DetectorModel, Frame, expose, fixed_pattern
-from slsim.camera.exposure import auto_exposure_s, combine_passes
+from slsim.camera.chain import DetectorModel, Frame, check_exposure_s, expose, fixed_pattern
+from slsim.camera.exposure import PassError, auto_exposure_s, combine_passes
 from slsim.config.models import Scene
-from slsim.products.passes import LEDS, SKY, SUN, projector_pass_name
+from slsim.products.passes import LEDS, SKY, SUN, projector_pass_name, scene_pass_names
 
 LASER_ON, LASER_OFF = 0, 1
 
+__all__ = ["FramePair", "LASER_OFF", "LASER_ON", "PassError", "check_passes", "expose_frames", "frame_weights"]
 
-class PassError(ValueError):
-    """The passes do not hold what the scene needs."""
+
+def _names(names) -> str:
+    return ", ".join(sorted(names)) or "none"
+
+
+def check_pass_names(scene: Scene, passes: dict[str, np.ndarray]) -> None:
+    """Refuse passes the scene does not render (``scene_pass_names``) and
+    missing passes of its projectors and Sun."""
+    expected = scene_pass_names(scene)
+    unknown = set(passes) - set(expected)
+    if unknown:
+        raise PassError(f"pass(es) {_names(unknown)} not known to scene {scene.name!r}, which expects "
+                        f"{', '.join(expected)}")
+    needed = {projector_pass_name(p) for p in scene.projectors}
+    if scene.environment.sun is not None:
+        needed.add(SUN)
+    missing = needed - set(passes)
+    if missing:
+        raise PassError(f"missing pass(es) {_names(missing)}; the file has {_names(passes)}")
 
 
 def frame_weights(scene: Scene, passes: dict[str, np.ndarray], laser_scale: float = 1.0, sun: bool = True,
                   lasers: bool = True) -> dict[str, float]:
-    """Pass weights of a frame: enabled projectors at ``laser_scale`` (0 in
-    the reference frame), the Sun and sky on or off, LEDs as configured."""
-    needed = {projector_pass_name(p) for p in scene.projectors}
-    if scene.environment.sun is not None:
-        needed.add(SUN)
-    missing = sorted(needed - set(passes))
-    if missing:
-        raise PassError(f"missing pass(es) {', '.join(missing)}; the file has {', '.join(sorted(passes))}")
-    w = {projector_pass_name(p): (laser_scale if (lasers and p.enabled) else 0.0) for p in scene.projectors}
+    """Pass weights of a frame, one per pass: enabled projectors at
+    ``laser_scale`` (every projector at 0 in the laser-off frame,
+    ``lasers=False``), the Sun and sky on or off, LEDs as configured.
+    Passes the scene does not know, or missing ones, are a ``PassError``."""
+    check_pass_names(scene, passes)
+    if not (math.isfinite(laser_scale) and laser_scale >= 0):
+        raise ValueError(f"laser_scale must be a finite number >= 0 (got {laser_scale!r})")
+    w = {projector_pass_name(p): (float(laser_scale) if (lasers and p.enabled) else 0.0) for p in scene.projectors}
     w[SUN] = w[SKY] = 1.0 if sun else 0.0
     w[LEDS] = 1.0 if (scene.leds is not None and scene.leds.enabled) else 0.0
-    return w
+    return {name: w[name] for name in passes}
+
+
+def check_passes(scene: Scene, passes: dict[str, np.ndarray]) -> None:
+    """Refuse passes that are not one e-/s image per light at the scene's
+    sensor size: names (``check_pass_names``), shapes (all alike, and
+    (height_px, width_px)), and pixels that are NaN, inf or negative."""
+    check_pass_names(scene, passes)
+    shapes = {name: np.shape(img) for name, img in passes.items()}
+    if len(set(shapes.values())) > 1:
+        raise PassError("passes of different shapes: " + ", ".join(f"{n} {s}" for n, s in sorted(shapes.items())))
+    sensor = (scene.camera.sensor.height_px, scene.camera.sensor.width_px)
+    for name, shape in shapes.items():
+        if shape != sensor:
+            raise PassError(f"pass {name} has shape {shape}; the scene's sensor is {sensor} (height_px, width_px)")
+    for name, img in passes.items():
+        _check_pixels(name, np.asarray(img))
+
+
+def _check_pixels(name: str, img: np.ndarray) -> None:
+    """Refuse a pass with NaN, inf or negative pixels, saying how many."""
+    bad = np.count_nonzero(~((img >= 0) & (img < np.inf)))
+    if bad:
+        nan, inf, neg = np.count_nonzero(np.isnan(img)), np.count_nonzero(np.isinf(img)), np.count_nonzero(img < 0)
+        raise PassError(f"pass {name}: {bad} pixel(s) not a finite rate >= 0 "
+                        f"({nan} NaN, {inf} inf, {neg} negative)")
 
 
 @dataclass(frozen=True)
@@ -48,7 +91,12 @@ def expose_frames(scene: Scene, passes: dict[str, np.ndarray], seed: int = 0, ex
 
     The exposure is ``exposure_s``, else the detector's fixed shutter, else
     auto-exposure on the laser-on frame (``auto_exposure`` forces it).
+    The passes are checked first (``check_passes``: ``PassError``); an
+    exposure that is not a finite number >= 0 is a ``ValueError``.
     """
+    if exposure_s is not None:
+        check_exposure_s(exposure_s)
+    check_passes(scene, passes)
     model = DetectorModel.from_scene(scene)
     det = scene.camera.detector
     on = combine_passes(passes, frame_weights(scene, passes, laser_scale, sun, lasers=True))
@@ -58,8 +106,7 @@ def expose_frames(scene: Scene, passes: dict[str, np.ndarray], seed: int = 0, ex
         t = auto_exposure_s(on, model, ae.target_dn, ae.percentile, ae.min_exposure_s, ae.max_exposure_s)
     else:
         t = exposure_s if exposure_s is not None else det.exposure_s
-    if t < 0:
-        raise ValueError(f"exposure must be >= 0 s (got {t})")
+    t = check_exposure_s(t)
     pattern = fixed_pattern(model, on.shape)
     return FramePair(expose(on, t, model, np.random.default_rng([seed, LASER_ON]), pattern),
                      expose(off, t, model, np.random.default_rng([seed, LASER_OFF]), pattern), t)

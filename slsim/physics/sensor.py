@@ -12,10 +12,15 @@ def dark_current_e_per_s(reference_e_per_s: float, temperature_c: float, referen
     return reference_e_per_s * 2.0 ** ((temperature_c - reference_temperature_c) / doubling_temperature_c)
 
 
+def adc_max_code(adc_bits: int) -> int:
+    """The top code of an N-bit ADC, 2^N - 1 [DN]; codes are one DN apart."""
+    return 2**adc_bits - 1
+
+
 def full_scale_gain_dn_per_e(full_well_e: float, adc_bits: int) -> float:
     """System gain K that maps the full well onto the ADC's top code,
-    K = (2^N - 1) / full well [DN/e-]."""
-    return (2**adc_bits - 1) / full_well_e
+    K = (2^N - 1) / full well [DN/e-]: one code step is 1/K electrons."""
+    return adc_max_code(adc_bits) / full_well_e
 
 
 def quantisation_noise_e(gain_dn_per_e: float) -> float:
