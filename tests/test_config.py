@@ -26,7 +26,8 @@ def test_day_and_night_differ_only_in_the_sun():
     day, night = load("bumper_day_1p2m").model_dump(), load("bumper_night_1p2m").model_dump()
     diff = {k for k in day if day[k] != night[k]}
     assert diff == {"name", "description", "environment"}
-    assert night["environment"]["sun"] is None
+    assert night["environment"] == {"body": "earth", "sun": None}
+    assert day["environment"]["sun"]["spectrum"] == "spectrl2" and day["environment"]["sun"]["elevation_deg"] == 50
 
 
 def test_named_lists_merge_by_name():
@@ -67,21 +68,24 @@ terrain: {surface: {albedo: 0.1}}
 
 BAD_CASES = {
     "unknown_key": (BASE.replace("power_w: POWER", "power_w: 0.05\n    colour: red"),
-                    "projectors[0].colour", "unknown key"),
+                    "projectors[0].colour", "unknown key (allowed here: beam_nonuniformity, beams, "),
     "missing_field": (BASE.replace("power_w: POWER", "power_w: 0.05").replace("    waist_radius_y_mm: 1\n", ""),
-                      "projectors[0].waist_radius_y_mm", "required"),
-    "wrong_type": (BASE.replace("power_w: POWER", "power_w: lots"), "projectors[0].power_w", "number"),
+                      "projectors[0].waist_radius_y_mm", "required field is missing"),
+    "wrong_type": (BASE.replace("power_w: POWER", "power_w: lots"), "projectors[0].power_w",
+                   "input should be a valid number, unable to parse string as a number (got 'lots')"),
     "negative_power": (BASE.replace("power_w: POWER", "power_w: -0.05"), "projectors[0].power_w",
-                       "greater than 0"),
+                       "input should be greater than 0 (got -0.05)"),
     "bad_spectrum": (BASE.replace("power_w: POWER", "power_w: 0.05").replace("qe_icx267", "qe_nonesuch"),
-                     "camera.sensor.quantum_efficiency", "unknown spectrum"),
-    "bad_yaml": (BASE.replace("power_w: POWER", "power_w: [0.05"), "line", "invalid YAML"),
+                     "camera.sensor.quantum_efficiency", "unknown spectrum 'qe_nonesuch'; known: "),
+    "bad_yaml": (BASE.replace("power_w: POWER", "power_w: [0.05"), "line 12, column 10",
+                 "invalid YAML: expected ',' or ']', but got ':'"),
     "bad_rock_spectrum": (BASE.replace("power_w: POWER", "power_w: 0.05")
                           + "world: {rocks: [{rock_class: small_angular, position_m: [0, 1], size_m: 0.1, "
-                            "albedo: rock_unobtainium}]}\n", "world.rocks[0].albedo", "unknown spectrum"),
+                            "albedo: rock_unobtainium}]}\n", "world.rocks[0].albedo",
+                          "unknown spectrum 'rock_unobtainium'; known: "),
     "impossible_range": (BASE.replace("power_w: POWER", "power_w: 0.05")
                          + "world: {rock_field: {min_size_m: 0.5, max_size_m: 0.1}}\n",
-                         "world.rock_field", "min_size_m must be smaller than max_size_m"),
+                         "world.rock_field", "min_size_m must be smaller than max_size_m (got 0.5 and 0.1)"),
 }
 
 
@@ -92,8 +96,8 @@ def test_bad_scene_raises_config_error_naming_file_and_field(tmp_path, case):
     path.write_text(text)
     with pytest.raises(ConfigError) as err:
         load_scene(path)
-    msg = str(err.value)
-    assert str(path) in msg and field in msg and problem in msg
+    (line,) = str(err.value).splitlines()
+    assert line.startswith(f"{path}: {field}: {problem}"), line
 
 
 @pytest.mark.parametrize("case", ["unknown_key", "missing_field", "wrong_type", "negative_power"])
@@ -101,14 +105,13 @@ def test_cli_bad_scene_exits_2_without_traceback(tmp_path, case):
     text, field, problem = BAD_CASES[case]
     path = tmp_path / f"{case}.yaml"
     path.write_text(text)
-    out_file = tmp_path / "out.json"
     proc = subprocess.run([sys.executable, "-m", "slsim.cli", "design", str(path), "--json"],
                           capture_output=True, text=True)
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr + proc.stdout
     lines = [line for line in proc.stderr.splitlines() if line.strip()]
-    assert len(lines) == 1 and str(path) in lines[0] and field in lines[0] and problem in lines[0]
-    assert proc.stdout == "" and not out_file.exists()
+    assert len(lines) == 1 and lines[0].startswith(f"slsim: error: {path}: {field}: {problem}"), lines
+    assert proc.stdout == ""
 
 
 def test_errors_name_the_file_that_set_the_value(tmp_path):
@@ -116,16 +119,19 @@ def test_errors_name_the_file_that_set_the_value(tmp_path):
     (tmp_path / "child.yaml").write_text("extends: base.yaml\nname: child\n")
     with pytest.raises(ConfigError) as err:
         load_scene(tmp_path / "child.yaml")
-    assert "base.yaml: projectors[0].power_w" in str(err.value)
+    assert str(err.value) == f"{tmp_path / 'base.yaml'}: projectors[0].power_w: input should be greater than 0 (got -1)"
 
 
 def test_circular_extends_is_reported(tmp_path):
     (tmp_path / "a.yaml").write_text("extends: b.yaml\n")
     (tmp_path / "b.yaml").write_text("extends: a.yaml\n")
-    with pytest.raises(ConfigError, match="circular extends"):
+    with pytest.raises(ConfigError) as err:
         load_scene(tmp_path / "a.yaml")
+    a, b = tmp_path / "a.yaml", tmp_path / "b.yaml"
+    assert str(err.value) == f"{a}: extends: circular extends: {a} -> {b} -> {a}"
 
 
 def test_missing_scene_file(tmp_path):
-    with pytest.raises(ConfigError, match="no such scene file"):
+    with pytest.raises(ConfigError) as err:
         load_scene(tmp_path / "nope.yaml")
+    assert str(err.value) == f"{tmp_path / 'nope.yaml'}: (file): no such scene file"

@@ -20,13 +20,15 @@ def test_every_modelled_curve_is_committed_and_identical():
 
 @pytest.mark.parametrize("name", CSV_NAMES)
 def test_curve_integrity(name):
+    # read_curve_csv itself refuses non-finite, negative and unordered rows.
     c = load_curve(name)
-    for key in ("source", "units", "method", "extrapolation"):
+    assert c.metadata["name"] == name
+    for key in ("source", "method"):
         assert c.metadata[key]
-    assert np.all(np.diff(c.wavelengths_nm) > 0)
-    assert np.all(c.values >= 0)
-    if c.units in ("reflectance", "transmittance", "electrons per photon"):
-        assert np.all(c.values <= 1)
+    assert c.metadata["extrapolation"] in ("zero", "constant")
+    # Every shipped curve is a fraction, bounded by 1.
+    assert c.units in ("reflectance", "transmittance", "electrons per photon")
+    assert 0 < c.values.max() <= 1
 
 
 def test_pixl_qe_peaks_at_65_percent_near_500nm():
@@ -67,7 +69,9 @@ def test_unknown_curve_lists_known_names():
 
 def test_cie_led_dataset_loads():
     led = load_curve("cie:LED-B3")
-    assert led(450.0) > 0 and led(900.0) == 0.0
+    # A phosphor-converted white LED: blue pump peak, nothing in the NIR.
+    assert 440 <= led.wavelengths_nm[np.argmax(led.values)] <= 460
+    assert led(550.0) > 0 and led(900.0) == 0.0
 
 
 # --------------------------------------------------------------------------- Sun
@@ -100,8 +104,11 @@ def test_spectrl2_direct_beam_weakens_towards_the_horizon():
     high, _ = spectrl2_irradiance(60.0)
     low, sky = spectrl2_irradiance(10.0)
     total = lambda c: np.trapezoid(c.values, c.wavelengths_nm)  # noqa: E731
-    assert total(high) > total(low) > 0
-    assert total(high) < 1361.0  # below the top of the atmosphere
+    # Clear-sky direct normal: ~900-1000 W/m^2 near air mass 1.15, about
+    # half that at air mass 5.6; always below the 1361 W/m^2 at the top.
+    assert 850.0 < total(high) < 1050.0
+    assert 300.0 < total(low) < 0.7 * total(high)
     # Rayleigh: the low Sun is redder (blue/red ratio falls).
     assert low(450.0) / low(800.0) < high(450.0) / high(800.0)
-    assert total(sky) > 0
+    # Diffuse sky on the horizontal under a 10 deg Sun: tens of W/m^2.
+    assert 10.0 < total(sky) < 150.0

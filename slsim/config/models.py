@@ -19,19 +19,44 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, Union
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
+from pydantic import (AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, StrictBool,
+                      model_validator)
 
-Positive = Annotated[float, Field(gt=0)]
-NonNegative = Annotated[float, Field(ge=0)]
-Fraction = Annotated[float, Field(gt=0, le=1)]
-UnitInterval = Annotated[float, Field(ge=0, le=1)]
-#: A spectrum: a number (spectrally flat) or a curve name from ``spectra/``
-#: (see ``slsim spectra``) such as ``qe_icx267`` or ``cie:LED-B3``.
-SpectrumRef = Union[Annotated[float, Field(ge=0)], str]
+
+def _not_a_boolean(value):
+    """Numbers must be numbers: pydantic would read ``True`` as 1 and YAML
+    1.1 reads unquoted ``yes``/``no``/``on``/``off``/``true``/``false`` as
+    booleans, so ``power_w: yes`` would silently become 1 W."""
+    if isinstance(value, bool):
+        raise ValueError("a number is expected, not a boolean: YAML reads unquoted yes/no/on/off/"
+                         "true/false as booleans")
+    return value
+
+
+#: A finite float that refuses booleans (non-finite numbers are refused by
+#: ``allow_inf_nan=False`` on every model).
+Float = Annotated[float, BeforeValidator(_not_a_boolean)]
+#: An integer that refuses booleans.
+Int = Annotated[int, BeforeValidator(_not_a_boolean)]
+#: A switch: only ``true``/``false`` (YAML 1.1 also ``yes``/``no``/``on``/
+#: ``off``), never a number or a string.
+Bool = StrictBool
+
+Positive = Annotated[Float, Field(gt=0)]
+NonNegative = Annotated[Float, Field(ge=0)]
+Fraction = Annotated[Float, Field(gt=0, le=1)]
+UnitInterval = Annotated[Float, Field(ge=0, le=1)]
+#: A spectrum bounded by [0, 1] (reflectance, transmittance, quantum
+#: efficiency): a number (spectrally flat) or a curve name from ``spectra/``
+#: (see ``slsim spectra``) such as ``qe_icx267``. Named curves are checked
+#: against [0, 1] by the loader.
+SpectrumRef = Union[UnitInterval, str]
 
 
 class Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    """Base of every scene model: unknown keys, NaN and infinities are errors."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 # --------------------------------------------------------------------------- sun and body
@@ -43,28 +68,46 @@ class Atmosphere(Strict):
     ozone_atm_cm: NonNegative = 0.344
     aerosol_turbidity_500nm: NonNegative = 0.084
     ground_albedo: UnitInterval = 0.2
-    day_of_year: Annotated[int, Field(ge=1, le=366)] = 172
+    day_of_year: Annotated[Int, Field(ge=1, le=366)] = 172
+
+
+def _above_horizon(elevation_deg: float) -> float:
+    if elevation_deg <= 0:
+        raise ValueError("the Sun must stand above the horizon (elevation_deg > 0); "
+                         "for night, with no Sun at all, write `sun: null`")
+    return elevation_deg
 
 
 class Sun(Strict):
     """The Sun as seen from the scene.
 
     ``elevation_deg`` is the angle of the Sun above the local horizontal
-    plane (90 = zenith). ``azimuth_deg`` is measured in the horizontal
-    plane from the rover's forward axis (+y), positive clockwise seen from
-    above (towards +x, the rover's right): 0 = Sun straight ahead, 180 =
-    Sun behind the rover (low phase angle, opposition brightening).
+    plane, 0 < elevation <= 90 (90 = zenith); a Sun on or below the horizon
+    is refused -- night is ``sun: null``.
+
+    ``azimuth_deg`` is measured in the horizontal plane from the rover's
+    forward axis (+y), positive **clockwise seen from above** (the compass
+    sense: towards +x, the rover's right): 0 = Sun straight ahead, 90 = Sun
+    on the right, 180 = Sun behind the rover (low phase angle, opposition
+    brightening). NOTE: ``rig.yaw_deg`` turns the other way
+    (counter-clockwise seen from above).
     """
 
     spectrum: Literal["blackbody", "astm_g173_extraterrestrial", "astm_g173_direct",
-                      "astm_g173_global", "spectrl2"] = "blackbody"
+                      "astm_g173_global", "spectrl2"] = Field(
+        "blackbody", description="Solar spectrum. astm_g173_direct, astm_g173_global and spectrl2 are "
+                                 "spectra under the Earth's atmosphere: refused on the Moon and Mars.")
     temperature_k: Positive = 5772.0
     #: Heliocentric distance; when omitted it follows from ``environment.body``
     #: and ``orbit_position``.
     distance_au: Positive | None = None
     orbit_position: Literal["mean", "perihelion", "aphelion"] = "mean"
-    elevation_deg: Annotated[float, Field(ge=-90, le=90)]
-    azimuth_deg: float = 0.0
+    elevation_deg: Annotated[Float, Field(le=90, description=(
+        "Sun above the local horizontal [deg], 0 < elevation <= 90; night is `sun: null`.")),
+        AfterValidator(_above_horizon)]
+    azimuth_deg: Float = Field(0.0, description=(
+        "From rover forward (+y), CLOCKWISE seen from above (compass sense: 90 = Sun on the rover's "
+        "right, +x). Opposite sense to rig.yaw_deg."))
     atmosphere: Atmosphere = Atmosphere()
 
 
@@ -83,32 +126,32 @@ class Sensor(Strict):
     """
 
     name: str = "sensor"
-    width_px: Annotated[int, Field(gt=0)]
-    height_px: Annotated[int, Field(gt=0)]
+    width_px: Annotated[Int, Field(gt=0)]
+    height_px: Annotated[Int, Field(gt=0)]
     pixel_pitch_x_um: Positive
     pixel_pitch_y_um: Positive
     quantum_efficiency: SpectrumRef
     full_well_e: Positive
     read_noise_e: NonNegative
     dark_current_e_per_s: NonNegative = 0.0
-    dark_reference_temperature_c: float = 20.0
+    dark_reference_temperature_c: Float = 20.0
     #: Temperature rise that doubles the dark current.
     dark_doubling_temperature_c: Positive = 6.3
-    temperature_c: float = 20.0
-    adc_bits: Annotated[int, Field(ge=1, le=16)] = 8
+    temperature_c: Float = 20.0
+    adc_bits: Annotated[Int, Field(ge=1, le=16)] = 8
 
 
 class Stages(Strict):
     """Switches of the detector chain's stages, in chain order."""
 
-    photon_shot_noise: bool = True
-    dark_current: bool = True
-    prnu: bool = True
-    full_well: bool = True
-    blooming: bool = True
-    read_noise: bool = True
-    adc: bool = True
-    hot_pixels: bool = True
+    photon_shot_noise: Bool = True
+    dark_current: Bool = True
+    prnu: Bool = True
+    full_well: Bool = True
+    blooming: Bool = True
+    read_noise: Bool = True
+    adc: Bool = True
+    hot_pixels: Bool = True
 
 
 class AutoExposure(Strict):
@@ -117,7 +160,7 @@ class AutoExposure(Strict):
 
     target_dn: Positive = 230.0
     #: Percentile of the frame's pixels that is set to ``target_dn``.
-    percentile: Annotated[float, Field(gt=0, le=100)] = 100.0
+    percentile: Annotated[Float, Field(gt=0, le=100)] = 100.0
     min_exposure_s: Positive = 1e-6
     max_exposure_s: Positive = 10.0
 
@@ -138,11 +181,11 @@ class Detector(Strict):
     #: fraction of the mean (a fixed pattern of the sensor).
     dsnu: NonNegative = 0.0
     #: Photo-response non-uniformity: std of the per-pixel gain (fraction).
-    prnu: Annotated[float, Field(ge=0, lt=1)] = 0.0
-    hot_pixel_fraction: Annotated[float, Field(ge=0, le=1)] = 0.0
+    prnu: Annotated[Float, Field(ge=0, lt=1)] = 0.0
+    hot_pixel_fraction: Annotated[Float, Field(ge=0, le=1)] = 0.0
     hot_pixel_dark_current_e_per_s: NonNegative = 1000.0
     #: Seed of the sensor's fixed patterns (PRNU, DSNU, hot pixels).
-    fixed_pattern_seed: Annotated[int, Field(ge=0)] = 0
+    fixed_pattern_seed: Annotated[Int, Field(ge=0)] = 0
     stages: Stages = Stages()
     #: Fixed shutter [s]; ``null`` uses ``auto_exposure`` for frames, and the
     #: exposure that fills the well for ``slsim budget``.
@@ -173,7 +216,7 @@ class BeamRow(Strict):
     """
 
     layout: Literal["row"]
-    count: Annotated[int, Field(gt=0)]
+    count: Annotated[Int, Field(gt=0)]
     inter_beam_angle_deg: Positive
 
 
@@ -185,8 +228,8 @@ class BeamGrid(Strict):
     """
 
     layout: Literal["grid"]
-    rows: Annotated[int, Field(gt=0)]
-    columns: Annotated[int, Field(gt=0)]
+    rows: Annotated[Int, Field(gt=0)]
+    columns: Annotated[Int, Field(gt=0)]
     pitch_x_deg: Positive
     pitch_y_deg: Positive
 
@@ -218,14 +261,14 @@ class Projector(Strict):
     divergence_mrad: NonNegative = 0.0
     #: Largest shortfall of a beam's power relative to the brightest, as a
     #: fraction (seed 001: "varies up to 30 %").
-    beam_nonuniformity: Annotated[float, Field(ge=0, lt=1)] = 0.0
-    toe_in_x_deg: float = 0.0
-    toe_in_y_deg: float = 0.0
+    beam_nonuniformity: Annotated[Float, Field(ge=0, lt=1)] = 0.0
+    toe_in_x_deg: Float = 0.0
+    toe_in_y_deg: Float = 0.0
     #: Laser wavelength drift with diode temperature, and how well that
     #: temperature is known (seed 001 Table 2: 0.3 nm/C, known to 10 C).
-    wavelength_drift_nm_per_c: float = 0.3
+    wavelength_drift_nm_per_c: Float = 0.3
     temperature_uncertainty_c: NonNegative = 10.0
-    enabled: bool = True
+    enabled: Bool = True
 
     @property
     def beam_count(self) -> int:
@@ -238,13 +281,13 @@ class LedBank(Strict):
     intensity ``radiant_intensity_w_per_sr`` each, ``distance_m`` from the
     target, spectral shape ``spectrum`` (relative, normalised here)."""
 
-    count: Annotated[int, Field(gt=0)]
+    count: Annotated[Int, Field(gt=0)]
     radiant_intensity_w_per_sr: Positive
     distance_m: Positive
     #: Full beam angle of each LED.
-    beam_angle_deg: Annotated[float, Field(gt=0, le=180)] = 120.0
+    beam_angle_deg: Annotated[Float, Field(gt=0, le=180)] = 120.0
     spectrum: str = "cie:LED-B3"
-    enabled: bool = False
+    enabled: Bool = False
 
 
 # --------------------------------------------------------------------------- rig and surfaces
@@ -258,19 +301,39 @@ class Rig(Strict):
     r sin(theta) ahead of the sensor (Eq. 9's text). 0 = looking straight
     down. ``slant_range_m`` is r, the distance from the sensor to flat
     ground along the central beam (seed 000's "target distance").
+
+    ``yaw_deg`` turns the whole rig about rover +z, positive
+    **counter-clockwise seen from above** (the mathematical sense: +10 looks
+    10 deg to the rover's LEFT, towards -x). NOTE: this is the opposite
+    sense to ``environment.sun.azimuth_deg`` and ``terrain.slope_azimuth_deg``
+    (clockwise, compass): a Sun at azimuth +30 and a rig yawed by -30 look
+    the same way.
+
+    ``roll_deg`` turns camera and projector together about the optical
+    axis (right-handed about camera +z, which points out of the lens):
+    positive roll turns camera +x towards camera +y (image down), i.e. the
+    camera turns CLOCKWISE as seen from behind it looking out along its
+    axis; on a rig pitched forward its +x side -- where the projector sits,
+    ``baseline_m`` away -- dips towards the ground. In the image the scene
+    turns COUNTER-CLOCKWISE (a point right of the image centre moves up).
     """
 
     baseline_m: Positive
-    pitch_deg: Annotated[float, Field(ge=0, lt=90)]
-    roll_deg: float = 0.0
-    yaw_deg: float = 0.0
+    pitch_deg: Annotated[Float, Field(ge=0, lt=90, description=(
+        "Optical axis from the downward vertical [deg] (seed 000 theta): 0 = straight down."))]
+    roll_deg: Float = Field(0.0, description=(
+        "About the optical axis [deg]: positive turns the camera CLOCKWISE seen from behind it (camera +x, "
+        "the projector side, towards image down); the image content turns COUNTER-CLOCKWISE."))
+    yaw_deg: Float = Field(0.0, description=(
+        "About rover +z [deg], COUNTER-CLOCKWISE seen from above (+ = look left, towards -x). Opposite "
+        "sense to environment.sun.azimuth_deg (clockwise)."))
     slant_range_m: Positive
     #: Thermal expansion of the structure between camera and projector
     #: (seed 001 Fig. 3: aluminium), and the temperatures it is calibrated
     #: at and operated at.
     structure_cte_per_k: NonNegative = 23.1e-6
-    calibration_temperature_c: float = 20.0
-    operating_temperature_c: float = 20.0
+    calibration_temperature_c: Float = 20.0
+    operating_temperature_c: Float = 20.0
 
     @property
     def mount_height_m(self) -> float:
@@ -301,8 +364,10 @@ class Terrain(Strict):
     """
 
     surface: Surface
-    slope_deg: Annotated[float, Field(ge=0, lt=90)] = 0.0
-    slope_azimuth_deg: float = 0.0
+    slope_deg: Annotated[Float, Field(ge=0, lt=90)] = 0.0
+    slope_azimuth_deg: Float = Field(0.0, description=(
+        "Direction the normal leans towards, from rover forward (+y), CLOCKWISE seen from above like the "
+        "Sun's azimuth (opposite sense to rig.yaw_deg)."))
 
     @property
     def normal(self):
@@ -329,7 +394,7 @@ class Craters(Strict):
     min_diameter_m: Positive = 0.1
     max_diameter_m: Positive = 1.0
     sfd_exponent: Positive = 2.0
-    depth_to_diameter: Annotated[float, Field(gt=0, le=0.5)] = 0.15
+    depth_to_diameter: Annotated[Float, Field(gt=0, le=0.5)] = 0.15
     rim_height_to_diameter: NonNegative = 0.03
 
     @model_validator(mode="after")
@@ -358,10 +423,10 @@ class TerrainMesh(Strict):
 
     size_x_m: Positive = 3.0
     size_y_m: Positive = 3.0
-    centre_y_m: float = 1.0
-    grid_spacing_m: Annotated[float, Field(gt=0.0005)] = 0.01
+    centre_y_m: Float = 1.0
+    grid_spacing_m: Annotated[Float, Field(gt=0.0005)] = 0.01
     rms_height_m: NonNegative = 0.005
-    hurst: Annotated[float, Field(gt=0, lt=1)] = 0.8
+    hurst: Annotated[Float, Field(gt=0, lt=1)] = 0.8
     craters: Craters = Craters()
     gravel: Gravel = Gravel()
 
@@ -373,13 +438,13 @@ class PlacedRock(Strict):
     """One rock (seed 000 Fig. 10 classes) at a rover-frame ground position."""
 
     rock_class: RockClass
-    position_m: tuple[float, float]
+    position_m: tuple[Float, Float]
     size_m: Positive
     #: A number (flat) or a curve name, e.g. ``rock_bright_33pct``.
     albedo: SpectrumRef = 0.2
-    yaw_deg: float = 0.0
+    yaw_deg: Float = 0.0
     #: Fraction of the rock's height buried below the local ground.
-    burial: Annotated[float, Field(ge=0, lt=1)] = 0.2
+    burial: Annotated[Float, Field(ge=0, lt=1)] = 0.2
 
 
 class RockField(Strict):
@@ -392,7 +457,7 @@ class RockField(Strict):
     sfd_exponent: Positive = 2.5
     classes: list[RockClass] = ["large_angular", "ejecta_block", "small_angular", "aggregate"]
     #: Albedo drawn uniformly in [min, max] (seed 000 Sec V: <10 % to 33 %).
-    albedo_range: tuple[Annotated[float, Field(gt=0, le=1)], Annotated[float, Field(gt=0, le=1)]] = (0.10, 0.33)
+    albedo_range: tuple[Annotated[Float, Field(gt=0, le=1)], Annotated[Float, Field(gt=0, le=1)]] = (0.10, 0.33)
 
     @model_validator(mode="after")
     def _ordered(self) -> "RockField":
@@ -404,7 +469,7 @@ class RockField(Strict):
 class Hole(Strict):
     """A negative obstacle: a steep-walled pit in the terrain."""
 
-    position_m: tuple[float, float]
+    position_m: tuple[Float, Float]
     diameter_m: Positive
     depth_m: Positive
 
@@ -423,16 +488,16 @@ class PixlTarget(Strict):
 
     kind: Literal["plane", "edge", "step", "abraded_basalt"] = "plane"
     size_m: Positive = 0.06
-    grid_spacing_m: Annotated[float, Field(gt=0.00005)] = 0.0002
-    offset_m: tuple[float, float] = (0.0, 0.0)
-    dark_albedo: Annotated[float, Field(gt=0, le=1)] = 0.03
-    edge_angle_deg: float = 10.0
+    grid_spacing_m: Annotated[Float, Field(gt=0.00005)] = 0.0002
+    offset_m: tuple[Float, Float] = (0.0, 0.0)
+    dark_albedo: Annotated[Float, Field(gt=0, le=1)] = 0.03
+    edge_angle_deg: Float = 10.0
     step_height_m: Positive = 0.93e-3
     abrasion_diameter_m: Positive = 0.025
     abrasion_depth_m: Positive = 2.0e-3
     dimple_diameter_m: Positive = 0.005
     dimple_depth_m: Positive = 2.4e-3
-    dimple_offset_m: tuple[float, float] = (0.006, 0.0)
+    dimple_offset_m: tuple[Float, Float] = (0.006, 0.0)
     rock_rms_height_m: NonNegative = 0.6e-3
 
 
@@ -440,7 +505,7 @@ class World(Strict):
     """What is built and rendered. One of ``terrain_mesh`` (rover scenes)
     or ``target`` (PIXL) describes the ground; rocks and holes sit on it."""
 
-    seed: Annotated[int, Field(ge=0)] = 0
+    seed: Annotated[Int, Field(ge=0)] = 0
     terrain_mesh: TerrainMesh | None = None
     target: PixlTarget | None = None
     rocks: list[PlacedRock] = []
@@ -452,11 +517,11 @@ class Distortion(Strict):
     """Brown-Conrady radial-tangential distortion (OpenCV convention) on
     normalised image coordinates."""
 
-    k1: float = 0.0
-    k2: float = 0.0
-    k3: float = 0.0
-    p1: float = 0.0
-    p2: float = 0.0
+    k1: Float = 0.0
+    k2: Float = 0.0
+    k3: Float = 0.0
+    p1: Float = 0.0
+    p2: Float = 0.0
 
 
 def _power_of_4(n: int) -> int:
@@ -465,7 +530,7 @@ def _power_of_4(n: int) -> int:
     return n
 
 
-PowerOf4 = Annotated[int, Field(gt=0), AfterValidator(_power_of_4)]
+PowerOf4 = Annotated[Int, Field(gt=0), AfterValidator(_power_of_4)]
 
 
 class Render(Strict):
@@ -482,18 +547,18 @@ class Render(Strict):
     """
 
     quality: Literal["fast", "full"] = "fast"
-    sun_spp: Annotated[int, Field(gt=0)] = 1
-    full_spp: Annotated[int, Field(gt=0)] = 1
-    max_depth: Annotated[int, Field(ge=2)] = 5
+    sun_spp: Annotated[Int, Field(gt=0)] = 1
+    full_spp: Annotated[Int, Field(gt=0)] = 1
+    max_depth: Annotated[Int, Field(ge=2)] = 5
     laser_spp: PowerOf4 = 256
     window_spp: PowerOf4 = 64
-    window_px: Annotated[int, Field(ge=4)] = 16
+    window_px: Annotated[Int, Field(ge=4)] = 16
     #: Render the laser passes over the whole frame instead of windows.
-    laser_full_frame: bool = False
-    thin_lens: bool = False
+    laser_full_frame: Bool = False
+    thin_lens: Bool = False
     focus_distance_m: Positive | None = None
     distortion: Distortion | None = None
-    seed: Annotated[int, Field(ge=0)] = 0
+    seed: Annotated[Int, Field(ge=0)] = 0
 
 
 # --------------------------------------------------------------------------- operations
@@ -514,7 +579,7 @@ class Hazard(Strict):
     #: Swath w perpendicular to travel that the dots must cover (Eq. 9).
     swath_width_m: Positive
     #: Threshold T of Eq. 1 on (L_laser + L_sun) / L_sun.
-    contrast_threshold: Annotated[float, Field(gt=1)] = 2.0
+    contrast_threshold: Annotated[Float, Field(gt=1)] = 2.0
 
 
 class Scene(Strict):

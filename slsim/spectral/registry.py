@@ -5,7 +5,10 @@ directory named by the ``SLSIM_SPECTRA_DIR`` environment variable). Each
 file starts with ``#``-comment header lines ``key: value`` -- at least
 ``source``, ``units``, ``method`` and ``extrapolation`` (``zero`` or
 ``constant``) -- followed by a ``wavelength_nm,value`` table with strictly
-increasing wavelengths.
+increasing, positive wavelengths and finite, non-negative values. Files
+must be UTF-8; every fault is a :class:`SpectrumError` naming the file and
+its line. An unknown name says so when the spectra directory itself is
+missing or empty (a wrong ``SLSIM_SPECTRA_DIR``).
 
 Names of the form ``cie:<illuminant>`` resolve to colour-science's CIE
 datasets (e.g. ``cie:LED-B3``, the CIE 15:2018 phosphor-converted white
@@ -15,6 +18,7 @@ LED), returned as relative spectra.
 from __future__ import annotations
 
 import functools
+import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -95,13 +99,33 @@ def constant_curve(value: float, name: str | None = None, units: str = "1") -> C
                             "method": "spectrally flat", "extrapolation": "constant"})
 
 
+def _read_text(path: Path) -> str:
+    """The file's text as UTF-8; a read or decoding failure is a
+    :class:`SpectrumError` naming the file (and the line of a bad byte)."""
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise SpectrumError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        raise SpectrumError(f"{path}:{line}: not UTF-8 text (byte 0x{data[exc.start]:02x}); "
+                            f"save the file as UTF-8") from None
+
+
 def read_curve_csv(path: Path) -> Curve:
-    """Read one ``spectra/*.csv`` file, checking its header and table."""
+    """Read one ``spectra/*.csv`` file, checking its header and table.
+
+    Every number must be finite, wavelengths positive and strictly
+    increasing, values non-negative; a fault names the file and its line.
+    """
     path = Path(path)
     meta: dict[str, str] = {}
     rows: list[tuple[float, float]] = []
     seen_columns = False
-    for lineno, raw in enumerate(path.read_text().splitlines(), start=1):
+    prev_wl = None
+    for lineno, raw in enumerate(_read_text(path).splitlines(), start=1):
         line = raw.strip()
         if not line:
             continue
@@ -119,6 +143,16 @@ def read_curve_csv(path: Path) -> Curve:
             wl, val = (float(x) for x in line.split(","))
         except ValueError:
             raise SpectrumError(f"{path}:{lineno}: expected two numbers, got {line!r}") from None
+        if not (math.isfinite(wl) and math.isfinite(val)):
+            raise SpectrumError(f"{path}:{lineno}: numbers must be finite (no NaN or inf), got {line!r}")
+        if wl <= 0:
+            raise SpectrumError(f"{path}:{lineno}: wavelength must be positive, got {wl:g} nm")
+        if val < 0:
+            raise SpectrumError(f"{path}:{lineno}: value must not be negative, got {val:g}")
+        if prev_wl is not None and wl <= prev_wl:
+            raise SpectrumError(f"{path}:{lineno}: wavelengths must increase strictly "
+                                f"({wl:g} nm after {prev_wl:g} nm)")
+        prev_wl = wl
         rows.append((wl, val))
     missing = [k for k in REQUIRED_HEADER_KEYS if k not in meta]
     if missing:
@@ -126,8 +160,6 @@ def read_curve_csv(path: Path) -> Curve:
     if len(rows) < 2:
         raise SpectrumError(f"{path}: needs at least two rows")
     table = np.array(rows)
-    if np.any(np.diff(table[:, 0]) <= 0):
-        raise SpectrumError(f"{path}: wavelengths must increase strictly")
     sd = _make_sd(table[:, 0], table[:, 1], path.stem, meta["extrapolation"])
     return Curve(path.stem, sd, meta)
 
@@ -161,8 +193,24 @@ def load_curve(name: str) -> Curve:
     path = spectra_dir() / f"{name}.csv"
     if not path.is_file():
         known = ", ".join(available_curves())
-        raise SpectrumError(f"unknown spectrum {name!r}; known: {known}")
+        raise SpectrumError(f"unknown spectrum {name!r}{_spectra_dir_fault()}; known: {known}")
     return read_curve_csv(path)
+
+
+def _spectra_dir_fault() -> str:
+    """Why the spectra directory itself may be the cause of an unknown
+    name ('' when it exists and holds CSV files)."""
+    folder = spectra_dir()
+    where = (f"SLSIM_SPECTRA_DIR={os.environ['SLSIM_SPECTRA_DIR']}" if os.environ.get("SLSIM_SPECTRA_DIR")
+             else f"the spectra directory {folder}")
+    if not folder.is_dir():
+        problem = "does not exist"
+    elif not any(folder.glob("*.csv")):
+        problem = "holds no .csv files"
+    else:
+        return ""
+    hint = " (unset it to use the shipped spectra/)" if os.environ.get("SLSIM_SPECTRA_DIR") else ""
+    return f" ({where} {problem}{hint})"
 
 
 def resolve_curve(ref: float | str, units: str = "1") -> Curve:
