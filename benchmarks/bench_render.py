@@ -1,73 +1,92 @@
 """Rendering: one full 1292x964 bumper frame at a new pose of a built scene.
 
-slsim: ``render_passes`` (ray-cast truth, ambient frame passes, dot windows
-of every pass, cos^4, pasting). Baseline: a bare script that makes the same
-Mitsuba calls on the same built scene -- the same pose update, one
-full-frame render per ambient pass and one batch render of the dot windows -- with
-none of slsim's bookkeeping. The ratio is slsim's overhead.
-All windows of a pass are one ``batch``-sensor render in both.
+slsim: ``set_pose`` + ``render_passes`` (ray-cast truth, every pass over
+the frame, ambient bands, laser dot windows, cos^4, pasting).
+
+Baseline: a bare script written against Mitsuba's own API on the same
+loaded Mitsuba scene -- ``mi.traverse`` to move the sensors, the plugin's
+``set_beams`` to move the beams, the same emitter switches, one
+``mi.render`` per sensor, numpy for the etendue -- with none of slsim's
+bookkeeping (no ray casts, no cos^4, no pasting). The ratio is slsim's
+overhead over the Mitsuba work it asks for.
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 
 from benchmarks.harness import Result, best_of, case
 
 
-def _new_poses(rs):
-    from dataclasses import replace
-
-    base = rs.pose
+def _new_poses(base):
     step = [0]
 
     def next_pose():
         step[0] += 1
-        return replace(base, camera_position_m=base.camera_position_m + [0, 0.01 * (step[0] % 7), 0],
-                       projector_position_m=base.projector_position_m + [0, 0.01 * (step[0] % 7), 0])
+        dy = np.array([0.0, 0.01 * (step[0] % 7), 0.0])
+        return replace(base, camera_position_m=base.camera_position_m + dy,
+                       projector_position_m=base.projector_position_m + dy)
     return next_pose
 
 
-def _bare(rs, centres):
-    """The same Mitsuba work, written directly."""
+def _bare_frame(mitsuba_scene, quality: str, spp: dict[str, int], etendue: float, window_px: int,
+                centres: np.ndarray, beam_states):
+    """A frame written directly against Mitsuba (see module doc)."""
     import mitsuba as mi
 
-    params, scene = rs.params, rs.scene
-    sensors = rs._sensors
-    falloff = rs.falloff
+    params = mi.traverse(mitsuba_scene)
+    sensors = {s.id(): s for s in mitsuba_scene.sensors()}
+    emitters = {e.id(): e for e in mitsuba_scene.emitters()}
+    groups = list(emitters)
+    kind = {"type": "path", "max_depth": 5} if quality == "full" else {"type": "direct", "emitter_samples": 1,
+                                                                        "bsdf_samples": 0}
+    integrators = {hide: mi.load_dict(dict(kind, hide_emitters=hide)) for hide in (True, False)}
+    to_world_keys = [k for k in params.keys() if k.startswith("sensor_") and k.endswith("to_world")]
+    strength = {g: k for g in groups for k in (f"{g}.irradiance.value", f"{g}.radiance.value") if k in params}
 
-    def frame(pose):
-        rs.set_pose(pose)  # identical traverse updates in both timings
+    def frame(to_world):
+        for k in to_world_keys:
+            params[k] = to_world
+        for name, st in beam_states().items():
+            emitters[name].set_beams(st.origins_m, st.directions, st.axis_u, st.powers_w)
+        params.update()
         out = {}
-        for group in rs.groups:
-            for g in rs.groups:
+        for group in groups:
+            for g in groups:
                 params[f"{g}.sampling_weight"] = 1.0 if g == group else 0.0
+            for g, k in strength.items():
+                params[k] = 1.0 if g == group else 0.0
             params.update()
-            integ = rs.integrators[("path" if rs.cfg.render.quality == "full" else "direct", group != "sky")]
-            if rs.frame_sensor[group]:
-                img = np.array(mi.render(scene, sensor=sensors[rs.frame_sensor[group]], integrator=integ,
-                                         spp=rs.cfg.render.sun_spp))[..., 0] * rs.etendue * falloff
-            else:
-                img = np.zeros((rs.height, rs.width), np.float32)
-            sid = rs.window_sensor[group]
-            spp = rs.cfg.render.laser_spp if group.startswith("laser_") else rs.cfg.render.window_spp
-            w, h = rs.window, rs.window_rows
-            for k, (u, v) in enumerate(centres):
-                x0, y0 = int(u) - w // 2, int(v) - w // 2
-                params[f"{sid}.w{k}.principal_point_offset_x"] = (x0 + w / 2 - rs.width / 2) / w
-                params[f"{sid}.w{k}.principal_point_offset_y"] = (y0 + h / 2 - rs.render_height / 2) / h
-            params.update()
-            tiles = np.array(mi.render(scene, sensor=sensors[sid], integrator=integ, spp=spp))[..., 0]
-            for k, (u, v) in enumerate(centres):
-                x0, y0 = int(u) - w // 2, int(v) - w // 2
-                img[y0:y0 + w, x0:x0 + w] = tiles[:, k * w:(k + 1) * w] * rs.etendue
-            out[group] = img
+            integ = integrators[group != "sky"]
+            laser = group.startswith("laser_")
+            imgs = []
+            for sid, sensor in sensors.items():
+                if not sid.startswith(f"sensor_{group}_") and not (laser and "line_" in sid):
+                    continue
+                if sid.endswith("_frame"):
+                    imgs.append(np.array(mi.render(mitsuba_scene, sensor=sensor, integrator=integ,
+                                                   spp=spp["frame"]))[..., 0] * etendue)
+                elif sid.endswith("_bands"):
+                    imgs.append(np.array(mi.render(mitsuba_scene, sensor=sensor, integrator=integ,
+                                                   spp=spp["window"]))[..., 0] * etendue)
+                else:  # dot windows, moved by principal-point offsets
+                    w = window_px
+                    for k, (u, v) in enumerate(centres):
+                        params[f"{sid}.w{k}.principal_point_offset_x"] = (int(u) - w // 2 + w / 2 - 646) / w
+                        params[f"{sid}.w{k}.principal_point_offset_y"] = (int(v) - w // 2 + w / 2 - 482) / w
+                    params.update()
+                    imgs.append(np.array(mi.render(mitsuba_scene, sensor=sensor, integrator=integ,
+                                                   spp=spp["laser"]))[..., 0] * etendue)
+            out[group] = imgs
         return out
     return frame
 
 
 def _frame_case(name: str, scene_file: str, quality: str) -> Result:
     from slsim.config import load_scene
+    from slsim.render.builder import beam_state, sensor_to_world
     from slsim.render.passes import render_passes, window_centres
     from slsim.render.scene import RenderScene
     from slsim.world import build_world
@@ -77,18 +96,30 @@ def _frame_case(name: str, scene_file: str, quality: str) -> Result:
     raw["render"]["quality"] = quality
     scene = type(scene).model_validate(raw)
     rs = RenderScene(scene, build_world(scene))
-    poses = _new_poses(rs)
+    poses = _new_poses(rs.pose)
     first = render_passes(rs)  # compile kernels
-    centres = window_centres(rs, first.dots)
-    bare = _bare(rs, centres)
-    bare(poses())
+    centres = np.concatenate([window_centres(rs, {g: d}) for g, d in first.dots.items()])
+    r = scene.render
+    current = [rs.pose]
+
+    def beam_states():
+        return {n: beam_state(p, current[0]) for n, p in rs.projectors.items()}
+
+    bare = _bare_frame(rs.scene, quality, {"frame": r.sun_spp if quality == "fast" else r.full_spp,
+                                           "window": r.window_spp, "laser": r.laser_spp},
+                       np.float32(rs.etendue), r.window_px, centres, beam_states)
+
+    def bare_frame():
+        current[0] = poses()
+        bare(sensor_to_world(current[0]))
 
     def slsim_frame():
         rs.set_pose(poses())
         render_passes(rs)
 
+    bare_frame()
     t_slsim = best_of(slsim_frame, repeat=5)
-    t_bare = best_of(lambda: bare(poses()), repeat=5)
+    t_bare = best_of(bare_frame, repeat=5)
     groups = "+".join(rs.groups)
     return Result(name, f"{scene.camera.sensor.width_px}x{scene.camera.sensor.height_px} {quality} frame "
                   f"({groups}): {t_slsim:.3f} s", t_slsim, t_bare, "bare Mitsuba calls, same scene")

@@ -38,12 +38,24 @@ def _fail(message: str) -> None:
 
 
 def _load(scene_path: Path):
-    from slsim.config import ConfigError, load_scene
+    """Load a scene; errors exit 2, wrong-unit warnings print as
+    ``slsim: warning: <file>: <field>: ...``."""
+    import warnings
 
-    try:
-        return load_scene(scene_path)
-    except ConfigError as exc:
-        _fail(str(exc))
+    from slsim.config import ConfigError, ConfigWarning, load_scene
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ConfigWarning)
+        try:
+            scene = load_scene(scene_path)
+        except ConfigError as exc:
+            _fail(str(exc))
+    for w in caught:
+        if issubclass(w.category, ConfigWarning):
+            typer.echo(f"slsim: warning: {w.message}", err=True)
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return scene
 
 
 def _jsonable(obj):
@@ -267,17 +279,36 @@ def _terminate(signum, frame):  # pragma: no cover - exercised by a subprocess t
     raise KeyboardInterrupt
 
 
+def _click_exception_type():
+    """The ClickException class behind typer's errors (typer >= 0.22
+    vendors click as ``typer._click``; older versions use click itself)."""
+    try:
+        from typer._click.exceptions import ClickException
+    except ImportError:  # pragma: no cover - older typer
+        from click.exceptions import ClickException
+    return ClickException
+
+
 def main() -> None:
-    """Entry point: SIGTERM is handled as SIGINT (staged outputs are removed,
-    committed ones kept), both exit 130."""
+    """Entry point. Usage errors print in slsim's one format
+    (``slsim: error: ...``) and exit 2; SIGTERM is handled as SIGINT
+    (staged outputs are removed, committed ones kept), both exit 130."""
     import signal
 
     signal.signal(signal.SIGTERM, _terminate)
     try:
-        app()
-    except KeyboardInterrupt:  # pragma: no cover
+        code = app(standalone_mode=False)
+    except _click_exception_type() as exc:
+        message, ctx = exc.format_message().strip(), getattr(exc, "ctx", None)
+        if message:  # (empty when the help was shown for a bare command)
+            where = f" (see '{ctx.command_path} --help')" if ctx is not None else ""
+            typer.echo(f"slsim: error: {message}{where}", err=True)
+        sys.exit(exc.exit_code)
+    except (KeyboardInterrupt, typer.Abort):  # pragma: no cover
+        code = 130
+    if code == 130:
         typer.echo("slsim: interrupted; nothing was half-written", err=True)
-        sys.exit(130)
+    sys.exit(code if isinstance(code, int) else 0)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -68,7 +68,7 @@ terrain: {surface: {albedo: 0.1}}
 
 BAD_CASES = {
     "unknown_key": (BASE.replace("power_w: POWER", "power_w: 0.05\n    colour: red"),
-                    "projectors[0].colour", "unknown key (allowed here: beam_nonuniformity, beams, "),
+                    "projectors[0].colour", "unknown key (allowed here: beam_nonuniformity, beam_pattern_seed, beams, "),
     "missing_field": (BASE.replace("power_w: POWER", "power_w: 0.05").replace("    waist_radius_y_mm: 1\n", ""),
                       "projectors[0].waist_radius_y_mm", "required field is missing"),
     "wrong_type": (BASE.replace("power_w: POWER", "power_w: lots"), "projectors[0].power_w",

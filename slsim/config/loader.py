@@ -68,7 +68,7 @@ UNIT_WARNINGS = (
     ("projectors[i].power_w", "> 10", "milliwatts typed as W"),
     ("projectors[i].waist_radius_x_mm, waist_radius_y_mm", "> 50", "micrometres typed as mm"),
     ("camera.sensor.pixel_pitch_x_um, pixel_pitch_y_um", "< 0.5", "millimetres typed as um"),
-    ("camera.lens.focal_length_mm", "< 0.5", "metres typed as mm"),
+    ("camera.lens.focal_length_mm", "< 0.1", "metres typed as mm"),
     ("rig.baseline_m", "> 5", "millimetres or centimetres typed as m"),
     ("rig.slant_range_m", "> 50", "millimetres or centimetres typed as m"),
 )
@@ -573,7 +573,7 @@ def _unit_warnings(scene: Scene) -> list[tuple[tuple, str]]:
         if v < 0.5:
             out.append((("camera", "sensor", name), f"{v:g} um looks like millimetres (or metres); "
                                                     "pixel pitches are in um"))
-    if cam.lens.focal_length_mm < 0.5:
+    if cam.lens.focal_length_mm < 0.1:
         out.append((("camera", "lens", "focal_length_mm"),
                     f"{cam.lens.focal_length_mm:g} mm looks like metres; focal lengths are in mm"))
     if rig.baseline_m > 5:

@@ -262,6 +262,10 @@ class Projector(Strict):
     #: Largest shortfall of a beam's power relative to the brightest, as a
     #: fraction (seed 001: "varies up to 30 %").
     beam_nonuniformity: Annotated[Float, Field(ge=0, lt=1)] = 0.0
+    #: Seed of this projector's beam-power pattern (an instrument property:
+    #: drawn from this seed keyed by the projector's name, never from the
+    #: world's seed).
+    beam_pattern_seed: Annotated[Int, Field(ge=0)] = 0
     toe_in_x_deg: Float = 0.0
     toe_in_y_deg: Float = 0.0
     #: Laser wavelength drift with diode temperature, and how well that
@@ -539,11 +543,16 @@ class Render(Strict):
     ``quality: fast`` is direct light only (one Sun sample per pixel
     sample); ``full`` adds interreflections (path tracing to
     ``max_depth``). Ambient passes (Sun, sky, LEDs) are rendered over the
-    frame at ``sun_spp`` (``full_spp`` for ``full``). Around each dot's
-    ray-cast position a ``window_px`` window of every pass is rendered with
-    a low-discrepancy sampler -- laser passes at ``laser_spp``, ambient
-    passes at ``window_spp`` (powers of 4) -- so dot pixels meet the noise
-    bar however few samples the rest of the frame gets.
+    frame at ``sun_spp`` (``full_spp`` for ``full``) and refined at
+    ``window_spp`` in fixed bands ``window_px`` rows high around each beam's
+    epipolar row (the rows every dot stays on, whatever the terrain), so dot
+    pixels meet the noise bar while where the dots land never changes how
+    an ambient pixel is sampled (no seam that gives the labels away); a grid
+    whose bands would cover over a quarter of the frame (PIXL) gets a
+    uniformly sampled frame instead. Laser passes are rendered at
+    ``laser_spp`` in a ``window_px`` window around each of their own
+    ray-cast dots (their light is nowhere else). Both refinements use a
+    low-discrepancy sampler (powers of 4).
     """
 
     quality: Literal["fast", "full"] = "fast"

@@ -13,7 +13,11 @@ v = f_y d_y / d_z + c_y: **each beam's dot stays on one image row,
 whatever the terrain** (seed 000 Sec IV relies on this), and slides along
 it from u(t -> inf) = f_x d_x / d_z + c_x towards the projector's side as
 the range shrinks. So the band of beam k is the ``window_px`` rows around
-row v_k, over the columns the dot can reach.
+row v_k, over the columns the dot reaches for ranges from
+:data:`BAND_NEAR_RANGE_FRACTION` of the slant range out to infinity (an
+obstacle that brings a dot closer than that leaves the refined band; its
+pixels are then sampled like the rest of the frame, still independently of
+where the dot is).
 """
 
 from __future__ import annotations
@@ -26,6 +30,16 @@ from slsim.config.models import Scene
 from slsim.physics.optics import CameraModel
 from slsim.rig import beam_directions_projector
 
+#: Bands that would cover more than this share of the frame are dropped:
+#: the ambient frame is then sampled uniformly (a dot grid whose epipolar
+#: rows fill the image, like PIXL's, would make the "band" the frame).
+MAX_BAND_FRACTION = 0.25
+
+#: Nearest range, as a fraction of ``rig.slant_range_m``, whose dots the
+#: bands cover (half the slant range: obstacles up to about half the
+#: mount height).
+BAND_NEAR_RANGE_FRACTION = 0.5
+
 
 @dataclass(frozen=True)
 class Bands:
@@ -37,35 +51,44 @@ class Bands:
     height: int
 
 
-def beam_rows_and_limits(scene: Scene, camera: CameraModel) -> tuple[np.ndarray, np.ndarray]:
-    """Pinhole image row v_k of every beam's epipolar line, and the column
-    u_k(t -> inf) its dot approaches at infinite range (camera frame)."""
-    rows, limits = [], []
+def beam_rows_and_columns(scene: Scene, camera: CameraModel, near_range_m: float
+                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pinhole image row v_k of every beam's epipolar line, and the columns
+    its dot takes at infinite range and at ``near_range_m`` along the beam."""
+    rows, far, near = [], [], []
+    b = scene.rig.baseline_m
     for proj in scene.projectors:
         d = beam_directions_projector(proj)  # projector frame = camera orientation
         with np.errstate(divide="ignore", invalid="ignore"):
-            u, v = camera.pixels(d[:, 0] / d[:, 2], d[:, 1] / d[:, 2])
+            u_far, v = camera.pixels(d[:, 0] / d[:, 2], d[:, 1] / d[:, 2])
+            u_near, _ = camera.pixels((b + near_range_m * d[:, 0]) / (near_range_m * d[:, 2]), 0.0)
         rows.append(v)
-        limits.append(u)
-    return np.concatenate(rows), np.concatenate(limits)
+        far.append(u_far)
+        near.append(u_near)
+    return np.concatenate(rows), np.concatenate(far), np.concatenate(near)
 
 
 def ambient_bands(scene: Scene, camera: CameraModel, height_px: int) -> Bands:
     """Strips ``height_px`` rows high centred on every beam's row (rows that
-    round to the same strip are rendered once), spanning the columns a dot
-    can reach: from the leftmost infinite-range column (less half a strip)
-    to the image edge on the projector's side."""
-    rows, limits = beam_rows_and_limits(scene, camera)
+    round to the same strip are rendered once), spanning the columns its dot
+    reaches between the near range and infinity, plus half a strip; none
+    when they would cover more than :data:`MAX_BAND_FRACTION` of the frame."""
+    rows, far, near = beam_rows_and_columns(scene, camera, BAND_NEAR_RANGE_FRACTION * scene.rig.slant_range_m)
     half = height_px // 2
     keep = np.isfinite(rows) & (rows > -half) & (rows < camera.height_px + half)
     if not keep.any():
         return Bands((), 0, height_px)
-    if scene.rig.baseline_m >= 0:
-        x0, x1 = int(np.floor(np.nanmin(limits[keep]))) - half, camera.width_px
-    else:
-        x0, x1 = 0, int(np.ceil(np.nanmax(limits[keep]))) + half
+    ends = np.concatenate([far[keep], near[keep]])
+    ends = ends[np.isfinite(ends)]
+    x0 = int(np.floor(ends.min())) - half if ends.size else 0
+    x1 = int(np.ceil(ends.max())) + half if ends.size else camera.width_px
     x0, x1 = max(x0, 0), min(x1, camera.width_px)
     if x1 - x0 < height_px:
         x0, x1 = 0, camera.width_px
     y0s = sorted({int(np.floor(v)) - half for v in rows[keep]})
+    covered = np.zeros(camera.height_px, bool)
+    for y0 in y0s:
+        covered[max(y0, 0):max(y0 + height_px, 0)] = True
+    if covered.sum() * (x1 - x0) > MAX_BAND_FRACTION * camera.width_px * camera.height_px:
+        return Bands((), 0, height_px)
     return Bands(tuple((x0, y0) for y0 in y0s), x1 - x0, height_px)

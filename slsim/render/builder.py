@@ -72,7 +72,7 @@ def beam_powers_w(projector: Projector) -> np.ndarray:
     if projector.beam_nonuniformity == 0 or n == 1:
         return np.full(n, total / n)
     key = zlib.crc32(projector.name.encode())
-    rng = np.random.default_rng([getattr(projector, "beam_pattern_seed", 0), key, n])
+    rng = np.random.default_rng([projector.beam_pattern_seed, key, n])
     f = 1.0 - projector.beam_nonuniformity * rng.random(n)
     f[int(np.argmax(f))] = 1.0
     f[int(np.argmin(f))] = 1.0 - projector.beam_nonuniformity
