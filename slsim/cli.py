@@ -139,7 +139,7 @@ def render(
     spp: Optional[int] = typer.Option(None, "--spp", help="Samples per pixel for every pass "
                                       "(default: the scene's render section); a power of 4, as the dot "
                                       "windows use a low-discrepancy sampler."),
-    seed: Optional[int] = typer.Option(None, "--seed", help="Random seed, 0 to 2^31 - 2 (default: the scene's)."),
+    seed: Optional[int] = typer.Option(None, "--seed", help="Random seed >= 0 (default: the scene's)."),
     quality: Optional[str] = typer.Option(None, "--quality", help="fast (direct light) or full (interreflections)."),
     expose_now: bool = typer.Option(False, "--expose", help="Also expose laser-on and laser-off frames "
                                     "(OUT/frame.png, OUT/reference.png) with the scene's detector."),

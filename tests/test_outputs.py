@@ -129,7 +129,7 @@ def test_a_directory_named_like_a_frame_is_refused(tmp_path):
     (["-o", "{file}/sub"], "is not a directory"),
     (["-o", "{tmp}/o", "--motion-blur-s", "inf"], "--motion-blur-s: must be a finite number"),
     (["-o", "{tmp}/o", "--motion-blur-s", "nan"], "--motion-blur-s: must be a finite number"),
-    (["-o", "{tmp}/o", "--seed", "2147483647"], "--seed: must be in [0, 2^31 - 2]"),
+    (["-o", "{tmp}/o", "--seed", "-1"], "--seed: must be in [0, 2^63)"),
     (["-o", "{tmp}/o", "--spp", "8"], "--spp: must be a power of 4"),
 ])
 def test_render_refuses_before_rendering(tiny_scene, tmp_path, monkeypatch, args, problem):
@@ -200,6 +200,21 @@ def test_render_set_is_consistent_and_frames_expose(renderer, tiny_scene, tmp_pa
     # Re-rendering without --expose replaces the set whole: no stale frames.
     code, text = _cli("render", tiny_scene, "-o", out)
     assert code == 0 and sorted(p.name for p in out.iterdir()) == ["passes.exr", "preview.png", "scene.json"]
+    # --electrons writes charge, labelled as charge (not a rate).
+    import OpenEXR
+
+    code, text = _cli("expose", out / "passes.exr", "--scene", tiny_scene, "-o", tmp_path / "e_frame.png",
+                      "--electrons", tmp_path / "e.exr", "--exposure-s", "1e-3")
+    assert code == 0, text
+    with OpenEXR.File(str(tmp_path / "e.exr")) as f:
+        units = f.header()["slsim_units"]
+    assert "(e-)" in units and "e-/s" not in units
+    # Distinct seeds never alias (2^31 - 1 used to give the bytes of seed 0).
+    code, _ = _cli("render", tiny_scene, "-o", tmp_path / "s0", "--seed", "0")
+    code2, _ = _cli("render", tiny_scene, "-o", tmp_path / "s1", "--seed", str(2**31 - 1))
+    assert code == code2 == 0
+    a, b = read_passes_exr(tmp_path / "s0" / "passes.exr"), read_passes_exr(tmp_path / "s1" / "passes.exr")
+    assert not np.array_equal(a["sky"], b["sky"])
     passes = read_passes_exr(out / "passes.exr")
     passes["sun"][3, 4] = np.nan
     write_passes_exr(tmp_path / "nan.exr", passes)

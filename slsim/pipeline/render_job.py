@@ -43,8 +43,8 @@ class RenderRequest:
         if self.spp is not None and not is_power_of_4(self.spp):
             raise ValueError(f"--spp: must be a power of 4 (the dot windows use a low-discrepancy sampler; "
                              f"got {self.spp})")
-        if self.seed is not None and not 0 <= self.seed < 2**31 - 1:
-            raise ValueError(f"--seed: must be in [0, 2^31 - 2] (got {self.seed})")
+        if self.seed is not None and not 0 <= self.seed < 2**63:
+            raise ValueError(f"--seed: must be in [0, 2^63) (got {self.seed})")
         t = self.motion_exposure_s
         if t is not None and not (math.isfinite(t) and t >= 0):
             raise ValueError(f"--motion-blur-s: must be a finite number of seconds >= 0 (got {t})")
@@ -89,7 +89,7 @@ def render_scene_passes(scene: Scene, request: RenderRequest, progress=None):
             return rs, render_subframes(rs, request.motion_exposure_s, speed, request.subframes, seed,
                                         request.quality, request.spp)
         start = rs.pose
-        rs.set_pose(translated_pose(start, speed * request.motion_exposure_s / 2, scene.rig.yaw_deg))
+        rs.set_pose(translated_pose(start, speed * request.motion_exposure_s / 2))
         pinhole = render_passes(rs, spp=request.spp, seed=seed, quality=request.quality, distort=False)
         passes = smear_image_space(rs, pinhole, request.motion_exposure_s, speed)
         rs.set_pose(start)

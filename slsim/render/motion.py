@@ -30,9 +30,12 @@ from slsim.render.film import apply_distortion
 from slsim.rig import RigPose, central_ground_point, intersect_plane
 
 
-def translated_pose(pose: RigPose, displacement_m: float, yaw_deg: float = 0.0) -> RigPose:
-    """The rig moved ``displacement_m`` along the rover's forward axis."""
-    a = np.radians(yaw_deg)
+def translated_pose(pose: RigPose, displacement_m: float, heading_deg: float = 0.0) -> RigPose:
+    """The rig moved ``displacement_m`` along the rover's direction of travel,
+    ``heading_deg`` counter-clockwise from the rover frame's +y seen from
+    above (0: straight ahead). The rig's own ``yaw_deg`` is how it is
+    mounted on the rover and does not change where the rover drives."""
+    a = np.radians(heading_deg)
     d = displacement_m * np.array([-np.sin(a), np.cos(a), 0.0])
     return replace(pose, camera_position_m=pose.camera_position_m + d,
                    projector_position_m=pose.projector_position_m + d)
@@ -45,14 +48,13 @@ def render_subframes(rs: RenderScene, exposure_s: float, speed_m_per_s: float, s
     total: dict[str, np.ndarray] = {}
     try:
         for k in range(subframes):
-            rs.set_pose(translated_pose(start, speed_m_per_s * exposure_s * (k + 0.5) / subframes,
-                                        rs.cfg.rig.yaw_deg))
+            rs.set_pose(translated_pose(start, speed_m_per_s * exposure_s * (k + 0.5) / subframes))
             p = render_passes(rs, spp=spp, seed=seed * 997 + k, quality=quality)
             for name, img in p.images.items():
                 total[name] = total.get(name, 0.0) + img.astype(np.float64) / subframes
     finally:
         rs.set_pose(start)
-    rs.set_pose(translated_pose(start, speed_m_per_s * exposure_s / 2, rs.cfg.rig.yaw_deg))
+    rs.set_pose(translated_pose(start, speed_m_per_s * exposure_s / 2))
     dots = cast_all_dots(rs)  # at mid-exposure
     rs.set_pose(start)
     return Passes({k: v.astype(np.float32) for k, v in total.items()}, dots)
@@ -66,8 +68,8 @@ def ground_flow_px(rs: RenderScene, displacement_m: float) -> np.ndarray:
     d = camera.pixel_rays().reshape(-1, 3) @ rs.pose.camera_to_rover.T
     pts = intersect_plane(rs.pose.camera_position_m, d, central_ground_point(cfg.rig), cfg.terrain.normal)
     px = lambda pose: camera.project((pts - pose.camera_position_m) @ pose.camera_to_rover)  # noqa: E731
-    flow = (px(translated_pose(rs.pose, displacement_m / 2, cfg.rig.yaw_deg))
-            - px(translated_pose(rs.pose, -displacement_m / 2, cfg.rig.yaw_deg)))
+    flow = (px(translated_pose(rs.pose, displacement_m / 2))
+            - px(translated_pose(rs.pose, -displacement_m / 2)))
     return np.nan_to_num(flow).reshape(rs.height, rs.width, 2)
 
 
@@ -91,9 +93,9 @@ def smear_image_space(rs: RenderScene, passes: Passes, exposure_s: float, speed_
     flow_ground = ground_flow_px(rs, disp)
     mid = rs.pose
     try:
-        rs.set_pose(translated_pose(mid, -disp / 2, rs.cfg.rig.yaw_deg))
+        rs.set_pose(translated_pose(mid, -disp / 2))
         start_dots = cast_all_dots(rs)
-        rs.set_pose(translated_pose(mid, disp / 2, rs.cfg.rig.yaw_deg))
+        rs.set_pose(translated_pose(mid, disp / 2))
         end_dots = cast_all_dots(rs)
     finally:
         rs.set_pose(mid)

@@ -20,8 +20,9 @@ class Passes:
 
 
 def _pass_seed(seed: int, group_index: int, window_index: int = 0) -> int:
-    # Distinct, reproducible seeds per pass (frame: 0, its windows: 1).
-    return (seed * 1_000_003 + group_index * 10_007 + window_index) % (2**31 - 1)
+    """Mitsuba's 32-bit seed for one render of a pass (frame: 0, refinement:
+    1), hashed from the run's seed so that distinct seeds never alias."""
+    return int(np.random.SeedSequence([seed, group_index, window_index]).generate_state(1, np.uint32)[0])
 
 
 def window_centres(rs: RenderScene, dots: dict[str, DotTruth]) -> np.ndarray:

@@ -10,6 +10,9 @@ import warnings
 
 PREFERENCE = ("cuda_ad_spectral", "llvm_ad_spectral", "scalar_spectral")
 _chosen: str | None = None
+#: Seconds the one-pixel probe render may take (a cold JIT cache on a busy
+#: machine takes a few seconds).
+PROBE_TIMEOUT_S = 120
 
 
 class RendererWarning(UserWarning):
@@ -28,7 +31,9 @@ def _find_libllvm() -> str | None:
 def _probe(variant: str) -> bool:
     """Render one pixel in a child process: a broken libLLVM aborts the
     process ("LLVM ERROR: Cannot select"), which must not take us down.
-    The verdict is cached per Mitsuba version and libLLVM path."""
+    A definite verdict (the child rendered, or it failed) is cached per
+    Mitsuba version and libLLVM path; a probe that timed out (a loaded
+    machine) or could not start is not cached, so the next run asks again."""
     import hashlib
     from pathlib import Path
 
@@ -39,6 +44,8 @@ def _probe(variant: str) -> bool:
     if cache.exists():
         return cache.read_text() == "ok"
     ok = _probe_uncached(variant)
+    if ok is None:
+        return False
     try:
         cache.parent.mkdir(parents=True, exist_ok=True)
         cache.write_text("ok" if ok else "fail")
@@ -47,7 +54,9 @@ def _probe(variant: str) -> bool:
     return ok
 
 
-def _probe_uncached(variant: str) -> bool:
+def _probe_uncached(variant: str) -> bool | None:
+    """True if the child rendered, False if it failed, None if it could not
+    tell (timed out or did not start)."""
     code = ("import mitsuba as mi; mi.set_variant(%r); "
             "s = mi.load_dict({'type': 'scene', 'integrator': {'type': 'direct'}, "
             "'sensor': {'type': 'perspective', "
@@ -55,10 +64,10 @@ def _probe_uncached(variant: str) -> bool:
             "'band': {'type': 'irregular', 'wavelengths': '400,700', 'values': '1,1'}}}}); "
             "mi.render(s, spp=1)" % variant)
     try:
-        return subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=120,
+        return subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=PROBE_TIMEOUT_S,
                               env=os.environ.copy()).returncode == 0
     except (OSError, subprocess.TimeoutExpired):
-        return False
+        return None
 
 
 def ensure_variant(prefer: str | None = None) -> str:
