@@ -16,10 +16,9 @@ def budget_vs_numpy() -> Result:
     from slsim.config import load_scene
     from slsim.design import budget, design
     from slsim.physics import radiometry as rad
-    from slsim.design import sources
     from slsim.physics.optics import CameraModel
     from slsim.physics.response import camera_response
-    from slsim.physics.sunlight import solar_spectra, sun_direction
+    from slsim.physics.sunlight import solar_spectra
 
     scene = load_scene("scenes/pixl_sparse.yaml")
     budget(scene)  # warm caches (curve files, colour import)

@@ -248,11 +248,11 @@ def test_render_memory_estimate():
 
 
 def test_memory_limit_is_the_machines(tmp_path, monkeypatch):
-    import slsim.config.loader as loader
+    import slsim.config.checks as checks
 
     path = _write(tmp_path, NIGHT + "camera: {sensor: {width_px: 1292}}\n")
     load_scene(path)
-    monkeypatch.setattr(loader, "physical_memory_bytes", lambda: 2**20)
+    monkeypatch.setattr(checks, "physical_memory_bytes", lambda: 2**20)
     _assert_one(_problems(path), path, "camera.sensor.width_px", "1292 x 964 px", "0.000977 GiB of physical memory")
 
 
@@ -445,3 +445,13 @@ def test_documented_angle_senses_match_the_geometry():
     point = level.camera_position_m + level.camera_to_rover @ np.array([0.1, 0.0, 1.0])
     x, y, _ = rolled.camera_to_rover.T @ (point - rolled.camera_position_m)
     assert x > 0 and y < 0
+
+
+def test_holes_need_a_terrain_mesh(tmp_path, scene_dir):
+    path = tmp_path / "holes.yaml"
+    path.write_text(f"extends: {scene_dir / 'bumper_night_1p2m.yaml'}\n"
+                    "world: {terrain_mesh: null, holes: [{position_m: [0, 0.5], diameter_m: 0.2, depth_m: 0.1}]}\n")
+    with pytest.raises(ConfigError) as err:
+        load_scene(path)
+    assert str(err.value) == f"{path}: world.holes: holes are dug into a terrain mesh; this scene has none " \
+                             "(world.terrain_mesh is null)"

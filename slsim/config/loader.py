@@ -23,18 +23,16 @@ numbers nor numbers for switches, a Sun above the horizon, fractions in
   that views the terrain plane from behind, or a projector below it);
 * a laser line (+/- 4 line widths) where QE x filter x lens is zero;
 * a sensor whose render would not fit in physical memory
-  (:func:`render_memory_bytes`).
+  (:func:`slsim.config.checks.render_memory_bytes`).
 
 Values that are valid but look like the wrong unit raise a
 :class:`ConfigWarning` (same message format) instead; see
-:data:`UNIT_WARNINGS` for the rules.
+:data:`slsim.config.checks.UNIT_WARNINGS` for the rules.
 """
 
 from __future__ import annotations
 
 import difflib
-import math
-import os
 import warnings
 from pathlib import Path
 from typing import Any, Iterable
@@ -43,6 +41,7 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ValidationError
 
+from slsim.config.checks import scene_problems, unit_warnings
 from slsim.config.models import Scene
 
 EXTENDS_KEY = "extends"
@@ -55,34 +54,6 @@ SPECTRUM_FIELDS = (
     (("terrain", "surface", "albedo"), "reflectance"),
     (("leds", "spectrum"), None),
 )
-
-#: The unit heuristics behind :class:`ConfigWarning`: (field, rule, likely
-#: mistake). Angles of fans and mounts below 1 deg are rare, radians typed
-#: as degrees are not (28 deg = 0.49 rad). Roll, yaw and Sun elevation are
-#: not checked: small values there are ordinary.
-UNIT_WARNINGS = (
-    ("projectors[i].wavelength_nm", "< 100", "micrometres typed as nm (0.66 for 660)"),
-    ("rig.pitch_deg", "0 < x < 1", "radians typed as degrees"),
-    ("projectors[i].beams.inter_beam_angle_deg, pitch_x_deg, pitch_y_deg", "< 1", "radians"),
-    ("projectors[i].toe_in_x_deg, toe_in_y_deg", "0 < |x| < 1", "radians"),
-    ("projectors[i].power_w", "> 10", "milliwatts typed as W"),
-    ("projectors[i].waist_radius_x_mm, waist_radius_y_mm", "> 50", "micrometres typed as mm"),
-    ("camera.sensor.pixel_pitch_x_um, pixel_pitch_y_um", "< 0.5", "millimetres typed as um"),
-    ("camera.lens.focal_length_mm", "< 0.1", "metres typed as mm"),
-    ("rig.baseline_m", "> 5", "millimetres or centimetres typed as m"),
-    ("rig.slant_range_m", "> 50", "millimetres or centimetres typed as m"),
-)
-
-#: Memory per pixel of a render (see :func:`render_memory_bytes`): one
-#: float32 [e-/s] for each pass, kept for the whole render.
-PASS_BYTES_PER_PIXEL = 4
-#: Mitsuba's film while a pass renders (four float32 accumulators: a
-#: 100000 x 100000 px sensor failed on a 149 GiB = 16 B/px allocation).
-FILM_BYTES_PER_PIXEL = 16
-#: float64 working frames of exposure and the detector chain (mean signal,
-#: charge, noise, digital numbers).
-WORKING_FRAMES_FLOAT64 = 4
-
 
 class ConfigWarning(UserWarning):
     """A valid scene value that looks like a mistake (usually a unit).
@@ -329,9 +300,9 @@ def load_scene(path: str | Path) -> Scene:
             problems.append((_origin_of(loc, origin, shown), _format_loc(loc), msg))
         raise ConfigError(problems) from None
     _check_spectra(raw, origin, shown)
-    found = _scene_problems(scene)
+    found = scene_problems(scene)
     refused = {loc for loc, _ in found}
-    for loc, problem in _unit_warnings(scene):
+    for loc, problem in unit_warnings(scene):
         if loc not in refused:  # an error on the field already says it
             warnings.warn(ConfigWarning(f"{_origin_of(loc, origin, shown)}: {_format_loc(loc)}: {problem}"),
                           stacklevel=2)
@@ -394,192 +365,3 @@ def _check_spectra(raw: dict, origin: dict, shown: str) -> None:
 
 
 # --------------------------------------------------------------------------- checks on the typed scene
-def physical_memory_bytes() -> int | None:
-    """This machine's physical memory (``None`` where the OS does not say)."""
-    try:
-        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-    except (AttributeError, ValueError, OSError):
-        return None
-
-
-def render_memory_bytes(scene: Scene) -> int:
-    """Estimated peak memory [bytes] of rendering and exposing ``scene``.
-
-    Per pixel: one float32 [e-/s] per pass kept for the whole render
-    (:data:`PASS_BYTES_PER_PIXEL` x the number of passes: Sun, sky,
-    one per projector, LEDs), Mitsuba's film of the pass being rendered
-    (:data:`FILM_BYTES_PER_PIXEL`) and a handful of float64 working frames
-    of exposure and the detector chain (:data:`WORKING_FRAMES_FLOAT64`).
-    A lower bound: geometry, textures and Python copies come on top.
-    """
-    sensor = scene.camera.sensor
-    per_pixel = (PASS_BYTES_PER_PIXEL * len(_pass_names(scene)) + FILM_BYTES_PER_PIXEL
-                 + 8 * WORKING_FRAMES_FLOAT64)
-    return sensor.width_px * sensor.height_px * per_pixel
-
-
-def _gib(n: float) -> str:
-    return f"{n / 2**30:.3g} GiB"
-
-
-def _scene_problems(scene: Scene) -> list[tuple[tuple, str]]:
-    """Faults of a scene that validates field by field but cannot be
-    designed or rendered: (field path, problem)."""
-    problems = _sun_problems(scene) + _geometry_problems(scene) + _response_problems(scene)
-    need, have = render_memory_bytes(scene), physical_memory_bytes()
-    if have and need > have:
-        s, n = scene.camera.sensor, len(_pass_names(scene))
-        problems.append((("camera", "sensor", "width_px"),
-                         f"a {s.width_px} x {s.height_px} px sensor needs about {_gib(need)} to render "
-                         f"(estimate: {n} float32 pass{'es' if n != 1 else ''} plus working frames), more "
-                         f"than this machine's {_gib(have)} of physical memory"))
-    return problems
-
-
-def _pass_names(scene: Scene) -> list[str]:
-    from slsim.products.passes import scene_pass_names
-
-    return scene_pass_names(scene)
-
-
-def _sun_problems(scene: Scene) -> list[tuple[tuple, str]]:
-    from slsim.physics.sunlight import TERRESTRIAL_SPECTRA
-
-    sun, body = scene.environment.sun, scene.environment.body
-    if sun is not None and sun.spectrum in TERRESTRIAL_SPECTRA and body != "earth":
-        where = {"moon": "the Moon", "mars": "Mars"}.get(body, body)
-        return [(("environment", "sun", "spectrum"),
-                 f"{sun.spectrum!r} is a spectrum under the Earth's atmosphere; on {where} use "
-                 f"blackbody or astm_g173_extraterrestrial")]
-    return []
-
-
-def _geometry_problems(scene: Scene) -> list[tuple[tuple, str]]:
-    """Beam fans that cannot exist, and central beams that never meet the
-    ground or target (the checks of the design's central-dot geometry)."""
-    from slsim.rig import (beam_directions_projector, central_ground_point, grating_orders,
-                           grating_period_nm, intersect_plane, rig_pose)
-
-    rig, terrain = scene.rig, scene.terrain
-    pose = rig_pose(rig)
-    normal = terrain.normal
-    ground = central_ground_point(rig)
-    slope = (f" with terrain.slope_deg {terrain.slope_deg:g} towards azimuth {terrain.slope_azimuth_deg:g}"
-             if terrain.slope_deg else "")
-    if pose.camera_to_rover[:, 2] @ normal >= 0:
-        return [(("rig", "pitch_deg"), f"the optical axis (pitch_deg {rig.pitch_deg:g}{slope}) meets the "
-                                       "terrain plane from behind: the camera would look at the underside "
-                                       "of the ground")]
-    if (pose.projector_position_m - ground) @ normal <= 0:
-        return [(("rig", "baseline_m"), f"the projector, {rig.baseline_m:g} m along camera +x (roll_deg "
-                                        f"{rig.roll_deg:g}{slope}), sits on or below the ground/target plane")]
-    problems = []
-    for i, proj in enumerate(scene.projectors):
-        orders = grating_orders(proj)
-        period_x, period_y = grating_period_nm(proj)
-        u = orders[:, 0] * proj.wavelength_nm / period_x
-        v = orders[:, 1] * proj.wavelength_nm / period_y
-        reach = float(np.max(np.hypot(u, v)))
-        if reach >= 1:
-            problems.append((("projectors", i, "beams"),
-                             f"the fan is too wide: the outermost grating orders would need a direction "
-                             f"sine of {reach:.3g} (> 1, evanescent); use fewer beams or smaller beam "
-                             f"angles"))
-            continue
-        d = pose.camera_to_rover @ beam_directions_projector(proj)[int(np.argmin(np.abs(orders).sum(axis=1)))]
-        point = intersect_plane(pose.projector_position_m, d[None, :], ground, normal)[0]
-        if np.all(np.isfinite(point)):
-            continue
-        what = ("points above the horizon, at the sky" if d[2] >= 0
-                else "never meets the ground/target plane")
-        if proj.toe_in_x_deg or proj.toe_in_y_deg:
-            problems.append((("projectors", i),
-                             f"the central beam {what}: toe_in_x_deg {proj.toe_in_x_deg:g} and "
-                             f"toe_in_y_deg {proj.toe_in_y_deg:g} turn it away from the ground "
-                             f"(rig.pitch_deg {rig.pitch_deg:g})"))
-        else:
-            problems.append((("rig", "pitch_deg"), f"projector {proj.name!r}: the central beam {what} "
-                                                   f"(pitch_deg {rig.pitch_deg:g}{slope})"))
-    return problems
-
-
-#: Wide grid on which the camera's sensitive band is reported [nm].
-_BAND_GRID_NM = np.arange(100.0, 3000.0 + 0.5, 1.0)
-
-
-def _response_problems(scene: Scene) -> list[tuple[tuple, str]]:
-    """Lasers the camera cannot see: QE x filter x lens is zero over the
-    laser line +/- 4 line widths (the renderer's laser grid)."""
-    from slsim.physics import radiometry as rad
-    from slsim.physics.response import camera_response
-
-    resp = camera_response(scene)
-
-    def chain(wl: np.ndarray) -> np.ndarray:
-        return resp.quantum_efficiency(wl) * resp.filter(wl) * resp.lens(wl)
-
-    problems, band = [], None
-    for i, proj in enumerate(scene.projectors):
-        wl = rad.line_grid_nm(proj.wavelength_nm, proj.line_width_nm, samples=161)
-        wl = wl[wl > 0]
-        if wl.size and np.any(chain(wl) > 0):
-            continue
-        if band is None:
-            seen = _BAND_GRID_NM[chain(_BAND_GRID_NM) > 0]
-            band = (f"it responds from {seen[0]:g} to {seen[-1]:g} nm" if seen.size
-                    else "it responds at no wavelength: check camera.sensor.quantum_efficiency, "
-                         "camera.filter and camera.lens.transmission")
-        unit = " (micrometres? wavelengths are in nm)" if proj.wavelength_nm < 100 else ""
-        problems.append((("projectors", i, "wavelength_nm"),
-                         f"the camera sees nothing at {proj.wavelength_nm:g} nm{unit}: QE x filter x lens "
-                         f"transmission is zero over the laser line +/- 4 line widths "
-                         f"({proj.wavelength_nm - 4 * proj.line_width_nm:g} to "
-                         f"{proj.wavelength_nm + 4 * proj.line_width_nm:g} nm); {band}"))
-    return problems
-
-
-def _unit_warnings(scene: Scene) -> list[tuple[tuple, str]]:
-    """Valid values that look like the wrong unit (:data:`UNIT_WARNINGS`)."""
-    out: list[tuple[tuple, str]] = []
-
-    def radians(loc: tuple, value: float) -> None:
-        if 0 < abs(value) < 1:
-            out.append((loc, f"{value:g} looks like radians; this angle is in degrees "
-                             f"({value:g} rad = {math.degrees(value):.4g} deg)"))
-
-    rig, cam = scene.rig, scene.camera
-    radians(("rig", "pitch_deg"), rig.pitch_deg)
-    for i, p in enumerate(scene.projectors):
-        if p.wavelength_nm < 100:
-            out.append((("projectors", i, "wavelength_nm"),
-                        f"{p.wavelength_nm:g} nm looks like micrometres; wavelengths are in nm "
-                        f"({p.wavelength_nm:g} um = {p.wavelength_nm * 1000:g} nm)"))
-        beams = p.beams
-        angles = (("inter_beam_angle_deg",) if hasattr(beams, "inter_beam_angle_deg")
-                  else ("pitch_x_deg", "pitch_y_deg"))
-        for name in angles:
-            radians(("projectors", i, "beams", name), getattr(beams, name))
-        for name in ("toe_in_x_deg", "toe_in_y_deg"):
-            radians(("projectors", i, name), getattr(p, name))
-        if p.power_w > 10:
-            out.append((("projectors", i, "power_w"), f"{p.power_w:g} W looks like milliwatts; power is in W "
-                                                      f"({p.power_w:g} mW = {p.power_w / 1000:g} W)"))
-        for name in ("waist_radius_x_mm", "waist_radius_y_mm"):
-            if getattr(p, name) > 50:
-                out.append((("projectors", i, name), f"{getattr(p, name):g} mm looks like micrometres; "
-                                                     "waist radii are in mm"))
-    for name in ("pixel_pitch_x_um", "pixel_pitch_y_um"):
-        v = getattr(cam.sensor, name)
-        if v < 0.5:
-            out.append((("camera", "sensor", name), f"{v:g} um looks like millimetres (or metres); "
-                                                    "pixel pitches are in um"))
-    if cam.lens.focal_length_mm < 0.1:
-        out.append((("camera", "lens", "focal_length_mm"),
-                    f"{cam.lens.focal_length_mm:g} mm looks like metres; focal lengths are in mm"))
-    if rig.baseline_m > 5:
-        out.append((("rig", "baseline_m"), f"{rig.baseline_m:g} m looks like millimetres or centimetres; "
-                                           "the baseline is in m"))
-    if rig.slant_range_m > 50:
-        out.append((("rig", "slant_range_m"), f"{rig.slant_range_m:g} m looks like millimetres or "
-                                              "centimetres; the slant range is in m"))
-    return out

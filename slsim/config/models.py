@@ -209,10 +209,14 @@ class Camera(Strict):
 
 # --------------------------------------------------------------------------- projectors
 class BeamRow(Strict):
-    """N beams in one fan, ``inter_beam_angle_deg`` apart (seed 000 Fig. 5).
+    """N beams in one fan from a diffraction grating (seed 000 Fig. 5).
 
-    The fan lies in the plane spanned by the baseline (camera x) and the
-    optical axis, so every dot stays on one image row (the epipolar line).
+    The beams follow the grating equation, not equal angles: order m leaves
+    at sin(theta_m) = m sin(gamma), gamma = ``inter_beam_angle_deg`` (the
+    period puts order 1 at gamma at the design wavelength), so the outer
+    beams of a wide fan are spread slightly more than m gamma. The fan lies
+    in the plane spanned by the baseline (camera x) and the optical axis, so
+    every dot stays on one image row (the epipolar line).
     """
 
     layout: Literal["row"]
@@ -507,7 +511,14 @@ class PixlTarget(Strict):
 
 class World(Strict):
     """What is built and rendered. One of ``terrain_mesh`` (rover scenes)
-    or ``target`` (PIXL) describes the ground; rocks and holes sit on it."""
+    or ``target`` (PIXL) describes the ground; rocks and holes sit on it.
+
+    With neither (``terrain_mesh: null``, the flat-world route) the ground
+    is the exact plane of ``terrain`` (through the point the rig's axis
+    meets at ``rig.slant_range_m``, tilted by ``slope_deg``), 100 m across:
+    the analytic reference every radiometry test renders against. Rocks
+    and holes are still placed on it (holes need a terrain mesh).
+    """
 
     seed: Annotated[Int, Field(ge=0)] = 0
     terrain_mesh: TerrainMesh | None = None

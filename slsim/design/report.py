@@ -169,7 +169,7 @@ class Design:
 
 
 def design(scene: Scene, budget_report: Budget | None = None) -> Design:
-    rig, sensor = scene.rig, scene.camera.sensor
+    rig = scene.rig
     f_px = CameraModel.from_scene(scene).fx_px
     r = rig.slant_range_m
     proj = _primary_projector(scene)
