@@ -81,7 +81,7 @@ JsonOpt = typer.Option(False, "--json", help="Print machine-readable JSON instea
 
 @app.command()
 def design(scene: Path = SceneArg, as_json: bool = JsonOpt) -> None:
-    """Closed-form rig design from seed 000 Eq. 1-10 and seed 001's thermal terms.
+    """Closed-form rig design from [SEED000] Eq. 1-10 and [SEED001]'s thermal terms.
 
     Reports slant range and ground distance, the disparity of the minimum
     obstacle (Eq. 8), range resolution per pixel (Eq. 7), beams required for
@@ -102,7 +102,7 @@ def design(scene: Path = SceneArg, as_json: bool = JsonOpt) -> None:
 def budget(scene: Path = SceneArg, as_json: bool = JsonOpt,
            plot: Optional[Path] = typer.Option(None, "--plot", help="Also save a PNG of the spectra: light "
                                                "on the target per source, and the camera's response.")) -> None:
-    """Radiometric and noise budget of the centre dot pixel (seed 001 Sec II).
+    """Radiometric and noise budget of the centre dot pixel ([SEED001] Sec II).
 
     Photo-electron rates per source (Sun, laser, LED bank, dark current),
     the exposure that fills the well, shot / read / quantisation / dark

@@ -1,9 +1,10 @@
 """Physical and astronomical constants used across slsim (SI units).
 
 Planck, light-speed and Boltzmann constants are CODATA 2018 exact values
-(via :mod:`scipy.constants`). Solar values are the IAU 2015 Resolution B3
+[CODATA2018] (via :mod:`scipy.constants`). Solar values are the IAU 2015 Resolution B3
+[IAU2015B3]
 nominal values; the Mars orbit is from the JPL approximate Keplerian
-elements (Standish & Williams), epoch J2000.
+elements (Standish & Williams) [STANDISH], epoch J2000.
 """
 
 from scipy import constants as _c

@@ -2,7 +2,7 @@
 
 Angles: incidence i (surface normal to light), emission e (normal to
 viewer) and phase alpha (light to viewer, seen from the surface point),
-as in seed 000 Fig. 2. The radiance of a surface of albedo A lit by a
+as in [SEED000] Fig. 2. The radiance of a surface of albedo A lit by a
 beam of normal irradiance E is L = A * factor(i, e, alpha) * E / pi; for a
 Lambertian surface the factor is cos(i).
 """
@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
-#: McEwen (1996), "A precise lunar photometric function", LPSC XXVII 841:
+#: McEwen (1996) [MCEWEN1996], "A precise lunar photometric function", LPSC XXVII 841:
 #: L(alpha) = 1 + A alpha + B alpha^2 + C alpha^3, alpha in degrees (the
-#: coefficients the USGS ISIS ``LunarLambertMcEwen`` model uses).
+#: coefficients the USGS ISIS ``LunarLambertMcEwen`` model uses, [ISIS3]).
 MCEWEN_COEFFICIENTS = (-0.019, 2.42e-4, -1.46e-6)
 
 
@@ -34,7 +34,7 @@ def lambert_factor(incidence_deg):
 
 
 def lunar_lambert_factor(incidence_deg, emission_deg, phase_deg):
-    """R/R0 of seed 000 Eq. 4 (Lunar-Lambert, McEwen's L(alpha)).
+    """R/R0 of [SEED000] Eq. 4 (Lunar-Lambert, McEwen's L(alpha)).
 
     R = R0 [ (1 - L) cos i + 2 L cos i / (cos i + cos e) ]; zero when the
     surface is unlit or unseen. L = 0 reduces to Lambert, L = 1 to

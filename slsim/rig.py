@@ -2,7 +2,7 @@
 
 Rover frame: x right, y forward, z up, flat ground at z = 0. Camera
 frame: x right in the image, y down in the image, z along the optical
-axis. ``Rig.pitch_deg`` (theta of seed 000 Eq. 6-9) is the angle between
+axis. ``Rig.pitch_deg`` (theta of [SEED000] Eq. 6-9) is the angle between
 the optical axis and the downward vertical, so the axis in the rover
 frame is (0, sin theta, -cos theta). Yaw turns the rig about rover z
 (positive to the left, counter-clockwise from above), roll turns it about

@@ -261,7 +261,7 @@ def adc(signal_dn: np.ndarray, bits: int) -> np.ndarray:
 
     One code is one DN, 1/K electrons at system gain K; at the full-scale
     gain K = (2^N - 1) / full well the top code is the full well
-    (``slsim.physics.sensor``; seed 001 Sec II, [EMVA1288])."""
+    (``slsim.physics.sensor``; [SEED001] Sec II, [EMVA1288])."""
     return np.clip(np.floor(signal_dn + 0.5), 0, adc_max_code(bits)).astype(np.uint16)
 
 

@@ -37,7 +37,7 @@ def auto_exposure_s(rate_e_per_s: np.ndarray, model: DetectorModel, target_dn: f
                     min_s: float = 1e-6, max_s: float = 10.0) -> float:
     """Exposure putting the mean (noise-free) signal of the given percentile
     pixel at ``target_dn``: t = (target - offset) / (K (rate + dark)),
-    clamped to [min_s, max_s] (seed 000 Sec V: dots at 230 of 255)."""
+    clamped to [min_s, max_s] ([SEED000] Sec V: dots at 230 of 255)."""
     level = float(np.percentile(rate_e_per_s, percentile)) + model.dark_current_e_per_s
     if level <= 0:
         return max_s

@@ -1,5 +1,5 @@
-"""Laser-on and laser-off frames from a scene's passes (seed 000 Sec IV,
-seed 001 Sec IV use both), each with its own noise draw."""
+"""Laser-on and laser-off frames from a scene's passes ([SEED000] Sec IV,
+[SEED001] Sec IV use both), each with its own noise draw."""
 
 from __future__ import annotations
 

@@ -11,7 +11,7 @@ flat ground is z = 0.
 
 *Camera frame*: x right in the image, y down in the image, z along the
 optical axis. The projector frame has the same orientation, displaced by
-``rig.baseline_m`` along camera +x (seed 000 Sec III: "same roll, pitch,
+``rig.baseline_m`` along camera +x ([SEED000] Sec III: "same roll, pitch,
 yaw ... separated only by a horizontal baseline b").
 """
 
@@ -119,9 +119,9 @@ class Environment(Strict):
 
 # --------------------------------------------------------------------------- camera
 class Sensor(Strict):
-    """Detector: geometry, spectral QE and the noise figures of seed 001 Sec II.
+    """Detector: geometry, spectral QE and the noise figures of [SEED001] Sec II.
 
-    Names follow EMVA 1288 where it has one (QE, saturation capacity,
+    Names follow EMVA 1288 [EMVA1288] where it has one (QE, saturation capacity,
     dark current, temporal dark noise).
     """
 
@@ -156,7 +156,7 @@ class Stages(Strict):
 
 class AutoExposure(Strict):
     """Exposure that brings a bright percentile of the laser frame to a
-    target level (seed 000 Sec V: dots at 90 % of full scale, 230 of 255)."""
+    target level ([SEED000] Sec V: dots at 90 % of full scale, 230 of 255)."""
 
     target_dn: Positive = 230.0
     #: Percentile of the frame's pixels that is set to ``target_dn``.
@@ -166,12 +166,12 @@ class AutoExposure(Strict):
 
 
 class Detector(Strict):
-    """Detector chain after the photo-electron rates (EMVA 1288 names).
+    """Detector chain after the photo-electron rates (EMVA 1288 names, [EMVA1288]).
 
     System gain K [DN/e-] defaults to the gain that maps the full well onto
-    the ADC's full scale, K = (2^N - 1) / full well (seed 001's
+    the ADC's full scale, K = (2^N - 1) / full well ([SEED001]'s
     quantisation of 1e5 e- into 8 bits); ``iso_gain`` multiplies it (an
-    ISO-like analogue gain, seed 000's "ISO400 equivalent").
+    ISO-like analogue gain, [SEED000]'s "ISO400 equivalent").
     """
 
     system_gain_dn_per_e: Positive | None = None
@@ -209,7 +209,7 @@ class Camera(Strict):
 
 # --------------------------------------------------------------------------- projectors
 class BeamRow(Strict):
-    """N beams in one fan from a diffraction grating (seed 000 Fig. 5).
+    """N beams in one fan from a diffraction grating ([SEED000] Fig. 5).
 
     The beams follow the grating equation, not equal angles: order m leaves
     at sin(theta_m) = m sin(gamma), gamma = ``inter_beam_angle_deg`` (the
@@ -225,7 +225,7 @@ class BeamRow(Strict):
 
 
 class BeamGrid(Strict):
-    """A rows x columns grid of beams (seed 001 dense 15 / sparse 35).
+    """A rows x columns grid of beams ([SEED001] dense 15 / sparse 35).
 
     ``pitch_x_deg`` is the angle between neighbouring columns (about camera
     y), ``pitch_y_deg`` between neighbouring rows (about camera x).
@@ -242,7 +242,7 @@ class Projector(Strict):
     """A laser dot projector: a diode, a diffraction grating and optics.
 
     ``power_w`` is the diode's emitted power; each beam carries
-    power_w x grating_efficiency x optics_efficiency / beam count (seed 001
+    power_w x grating_efficiency x optics_efficiency / beam count ([SEED001]
     Sec II). Beams are Gaussian with 1/e^2 waist radii ``waist_radius_x_mm``
     and ``waist_radius_y_mm`` and half-angle 1/e^2 divergence
     ``divergence_mrad``: w(z) = sqrt(w0^2 + (theta z)^2).
@@ -264,7 +264,7 @@ class Projector(Strict):
     waist_radius_y_mm: Positive
     divergence_mrad: NonNegative = 0.0
     #: Largest shortfall of a beam's power relative to the brightest, as a
-    #: fraction (seed 001: "varies up to 30 %").
+    #: fraction ([SEED001]: "varies up to 30 %").
     beam_nonuniformity: Annotated[Float, Field(ge=0, lt=1)] = 0.0
     #: Seed of this projector's beam-power pattern (an instrument property:
     #: drawn from this seed keyed by the projector's name, never from the
@@ -273,7 +273,7 @@ class Projector(Strict):
     toe_in_x_deg: Float = 0.0
     toe_in_y_deg: Float = 0.0
     #: Laser wavelength drift with diode temperature, and how well that
-    #: temperature is known (seed 001 Table 2: 0.3 nm/C, known to 10 C).
+    #: temperature is known ([SEED001] Table 2: 0.3 nm/C, known to 10 C).
     wavelength_drift_nm_per_c: Float = 0.3
     temperature_uncertainty_c: NonNegative = 10.0
     enabled: Bool = True
@@ -285,7 +285,7 @@ class Projector(Strict):
 
 
 class LedBank(Strict):
-    """Context-imaging LEDs (seed 001 Sec II): ``count`` LEDs of radiant
+    """Context-imaging LEDs ([SEED001] Sec II): ``count`` LEDs of radiant
     intensity ``radiant_intensity_w_per_sr`` each, ``distance_m`` from the
     target, spectral shape ``spectrum`` (relative, normalised here)."""
 
@@ -300,15 +300,15 @@ class LedBank(Strict):
 
 # --------------------------------------------------------------------------- rig and surfaces
 class Rig(Strict):
-    """Camera + projector mounting (seed 000 Fig. 7).
+    """Camera + projector mounting ([SEED000] Fig. 7).
 
-    ``pitch_deg`` is theta of seed 000 Eq. 6-9: the angle between the
+    ``pitch_deg`` is theta of [SEED000] Eq. 6-9: the angle between the
     optical axis (and the parallel central beam) and the downward vertical.
     Hence an obstacle of height dh shifts the dot by dr = dh / cos(theta)
     along the beam (Eq. 8), and the central dot meets flat ground
     r sin(theta) ahead of the sensor (Eq. 9's text). 0 = looking straight
     down. ``slant_range_m`` is r, the distance from the sensor to flat
-    ground along the central beam (seed 000's "target distance").
+    ground along the central beam ([SEED000]'s "target distance").
 
     ``yaw_deg`` turns the whole rig about rover +z, positive
     **counter-clockwise seen from above** (the mathematical sense: +10 looks
@@ -337,7 +337,7 @@ class Rig(Strict):
         "sense to environment.sun.azimuth_deg (clockwise)."))
     slant_range_m: Positive
     #: Thermal expansion of the structure between camera and projector
-    #: (seed 001 Fig. 3: aluminium), and the temperatures it is calibrated
+    #: ([SEED001] Fig. 3: aluminium), and the temperatures it is calibrated
     #: at and operated at.
     structure_cte_per_k: NonNegative = 23.1e-6
     calibration_temperature_c: Float = 20.0
@@ -353,7 +353,7 @@ class Rig(Strict):
 class Surface(Strict):
     """Reflectance of terrain or target.
 
-    ``lunar_lambert`` is seed 000 Eq. 4 with McEwen's L(alpha); ``albedo``
+    ``lunar_lambert`` is [SEED000] Eq. 4 with McEwen's L(alpha); ``albedo``
     is R0(lambda) there, and the plain albedo for ``lambertian``.
     """
 
@@ -411,7 +411,7 @@ class Craters(Strict):
 
 
 class Gravel(Strict):
-    """Pea-gravel granularity (seed 000 Sec VI): pebbles as small bumps
+    """Pea-gravel granularity ([SEED000] Sec VI): pebbles as small bumps
     (occluders) each with its own albedo factor (variegation)."""
 
     pebbles_per_m2: NonNegative = 0.0
@@ -443,7 +443,7 @@ RockClass = Literal["large_angular", "ejecta_block", "small_angular", "aggregate
 
 
 class PlacedRock(Strict):
-    """One rock (seed 000 Fig. 10 classes) at a rover-frame ground position."""
+    """One rock ([SEED000] Fig. 10 classes) at a rover-frame ground position."""
 
     rock_class: RockClass
     position_m: tuple[Float, Float]
@@ -464,7 +464,7 @@ class RockField(Strict):
     max_size_m: Positive = 0.4
     sfd_exponent: Positive = 2.5
     classes: list[RockClass] = ["large_angular", "ejecta_block", "small_angular", "aggregate"]
-    #: Albedo drawn uniformly in [min, max] (seed 000 Sec V: <10 % to 33 %).
+    #: Albedo drawn uniformly in [min, max] ([SEED000] Sec V: <10 % to 33 %).
     albedo_range: tuple[Annotated[Float, Field(gt=0, le=1)], Annotated[Float, Field(gt=0, le=1)]] = (0.10, 0.33)
 
     @model_validator(mode="after")
@@ -483,7 +483,7 @@ class Hole(Strict):
 
 
 class PixlTarget(Strict):
-    """Seed 001 targets, centred on the camera axis at the slant range.
+    """[SEED001] targets, centred on the camera axis at the slant range.
 
     ``plane``: flat uniform albedo. ``edge``: black/white halves
     (Fig. 14), the boundary at ``edge_angle_deg`` to the image x axis.
@@ -583,7 +583,7 @@ class Render(Strict):
 
 # --------------------------------------------------------------------------- operations
 class Traverse(Strict):
-    """Rover motion and timing (seed 000 Sec V-VI)."""
+    """Rover motion and timing ([SEED000] Sec V-VI)."""
 
     speed_m_per_s: NonNegative = 0.0
     frame_rate_hz: Positive = 1.0
@@ -592,7 +592,7 @@ class Traverse(Strict):
 
 
 class Hazard(Strict):
-    """Hazard-detection requirements (seed 000 Sec III)."""
+    """Hazard-detection requirements ([SEED000] Sec III)."""
 
     #: Smallest obstacle to detect (dh of Eq. 8).
     min_obstacle_height_m: Positive

@@ -1,4 +1,4 @@
-"""Closed-form sensor design tools (seed 000 Eq. 1-10, seed 001 Eq. 1-8).
+"""Closed-form sensor design tools ([SEED000] Eq. 1-10, [SEED001] Eq. 1-8).
 
 Pure functions live in :mod:`.geometry`, :mod:`.radiometry`, :mod:`.noise`
 and :mod:`.thermal`; :mod:`.sources` evaluates them for a scene's lights,

@@ -1,4 +1,4 @@
-"""Closed-form virtual-bumper geometry (seed 000 Sec III, Eq. 5-10).
+"""Closed-form virtual-bumper geometry ([SEED000] Sec III, Eq. 5-10).
 
 Symbols: r slant range [m], b baseline [m], f focal length [m] (or in
 pixels, f_px = f / pixel pitch), theta the rig pitch from the downward
@@ -17,56 +17,56 @@ def focal_length_px(focal_length_m: float, pixel_pitch_m: float) -> float:
 
 
 def pixel_footprint_m2(slant_range_m: float, focal_px: float) -> float:
-    """Seed 000 Eq. 5: S(r) = r^2 / f^2, ground area seen by one pixel
+    """[SEED000] Eq. 5: S(r) = r^2 / f^2, ground area seen by one pixel
     (on a plane normal to the line of sight), f in pixels."""
     return slant_range_m**2 / focal_px**2
 
 
 def range_change_m(disparity_px: float, slant_range_m: float, baseline_m: float, focal_px: float) -> float:
-    """Seed 000 Eq. 7: dr = r^2 / (b f) * dd, with f and dd in pixels."""
+    """[SEED000] Eq. 7: dr = r^2 / (b f) * dd, with f and dd in pixels."""
     return slant_range_m**2 / (baseline_m * focal_px) * disparity_px
 
 
 def height_change_m(disparity_px: float, slant_range_m: float, baseline_m: float,
                     focal_px: float, pitch_deg: float) -> float:
-    """Seed 000 Eq. 8: dh = dr cos(theta) = r^2 / (b f) * dd * cos(theta)."""
+    """[SEED000] Eq. 8: dh = dr cos(theta) = r^2 / (b f) * dd * cos(theta)."""
     return range_change_m(disparity_px, slant_range_m, baseline_m, focal_px) * math.cos(math.radians(pitch_deg))
 
 
 def min_disparity_px(obstacle_height_m: float, slant_range_m: float, baseline_m: float,
                      focal_px: float, pitch_deg: float) -> float:
-    """Seed 000 Eq. 8 solved for dd: the disparity an obstacle of height dh
+    """[SEED000] Eq. 8 solved for dd: the disparity an obstacle of height dh
     produces, dd = dh b f / (r^2 cos(theta))."""
     return obstacle_height_m * baseline_m * focal_px / (slant_range_m**2 * math.cos(math.radians(pitch_deg)))
 
 
 def ground_distance_m(slant_range_m: float, pitch_deg: float) -> float:
     """Distance on the ground ahead of the sensor where the dots land,
-    r sin(theta) (seed 000 text of Eq. 9)."""
+    r sin(theta) ([SEED000] text of Eq. 9)."""
     return slant_range_m * math.sin(math.radians(pitch_deg))
 
 
 def stop_distance_m(speed_m_per_s: float, frame_rate_hz: float, processing_latency_s: float,
                     braking_distance_m: float) -> float:
-    """d_stop of seed 000 Eq. 6: travel during one frame interval (image
+    """d_stop of [SEED000] Eq. 6: travel during one frame interval (image
     acquisition) and processing, plus the braking distance."""
     return speed_m_per_s * (1.0 / frame_rate_hz + processing_latency_s) + braking_distance_m
 
 
 def eq6_look_ahead_m(slant_range_m: float, pitch_deg: float) -> float:
-    """Left side of seed 000 Eq. 6 as printed, r tan(theta)."""
+    """Left side of [SEED000] Eq. 6 as printed, r tan(theta)."""
     return slant_range_m * math.tan(math.radians(pitch_deg))
 
 
 def beams_for_swath(swath_width_m: float, slant_range_m: float, inter_beam_angle_rad: float) -> float:
-    """Seed 000 Eq. 9: N = (2 / gamma) atan((w / 2) / r) + 1 (not rounded)."""
+    """[SEED000] Eq. 9: N = (2 / gamma) atan((w / 2) / r) + 1 (not rounded)."""
     return 2.0 / inter_beam_angle_rad * math.atan(swath_width_m / 2.0 / slant_range_m) + 1.0
 
 
 def dot_spacing_px(inter_beam_angle_rad: float, focal_px: float) -> float:
     """Neutral image spacing of neighbouring dots, f tan(gamma) [px].
 
-    Seed 000 Eq. 10 (w / N > dd) read in the image: the spacing between
+    [SEED000] Eq. 10 (w / N > dd) read in the image: the spacing between
     neighbouring dots must exceed the minimum disparity, or a shifted dot
     cannot be told from its neighbour.
     """

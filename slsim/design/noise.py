@@ -1,4 +1,4 @@
-"""Detector noise budget (seed 001 Sec II, after Janesick [35]).
+"""Detector noise budget ([SEED001] Sec II, after [JANESICK2001]).
 
 All quantities in electrons (e-) unless the name says otherwise.
 """
@@ -12,7 +12,7 @@ from slsim.physics.sensor import quantisation_noise_e
 
 
 def exposure_to_full_well_s(full_well_e: float, total_rate_e_per_s: float) -> float:
-    """Exposure that fills the well: FW / sum of rates (seed 001: 11.5 ms)."""
+    """Exposure that fills the well: FW / sum of rates ([SEED001]: 11.5 ms)."""
     return math.inf if total_rate_e_per_s <= 0 else full_well_e / total_rate_e_per_s
 
 
@@ -32,7 +32,7 @@ class NoiseBudget:
 
     @property
     def snr(self) -> float:
-        """S / sqrt(shot^2 + read^2 + quantisation^2 + dark^2) (seed 001: 297)."""
+        """S / sqrt(shot^2 + read^2 + quantisation^2 + dark^2) ([SEED001]: 297)."""
         return self.signal_e / self.total_e if self.total_e > 0 else math.inf
 
 

@@ -1,5 +1,5 @@
 """Budget plots: what lights the target, and what the camera sees of it
-(after seed 001 Fig. 4 and Fig. 5)."""
+(after [SEED001] Fig. 4 and Fig. 5)."""
 
 from __future__ import annotations
 

@@ -52,7 +52,7 @@ class ProjectorBudget:
 
 @dataclass(frozen=True)
 class Budget:
-    """Seed 001 Sec II radiometric and noise budget for the centre dot pixel."""
+    """[SEED001] Sec II radiometric and noise budget for the centre dot pixel."""
 
     scene: str
     camera_range_m: float
@@ -135,7 +135,7 @@ def budget(scene: Scene) -> Budget:
 # --------------------------------------------------------------------------- design
 @dataclass(frozen=True)
 class Design:
-    """Seed 000 Eq. 1-10 for the scene's rig, plus seed 001's thermal terms."""
+    """[SEED000] Eq. 1-10 for the scene's rig, plus [SEED001]'s thermal terms."""
 
     scene: str
     slant_range_m: float
@@ -206,7 +206,7 @@ def design(scene: Scene, budget_report: Budget | None = None) -> Design:
 
 
 def thermal_terms(scene: Scene, projector: Projector) -> dict:
-    """Seed 001 Table 2 / Fig. 3 terms at the scene's operating temperature."""
+    """[SEED001] Table 2 / Fig. 3 terms at the scene's operating temperature."""
     rig = scene.rig
     b_op = thermal.length_at_temperature_m(rig.baseline_m, rig.structure_cte_per_k,
                                            rig.calibration_temperature_c, rig.operating_temperature_c)

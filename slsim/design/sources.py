@@ -1,7 +1,7 @@
 """Per-pixel photo-electron rates of each light source, in closed form.
 
-Seed 001 Eq. 4-8 for a pixel that images the centre dot of a projector on
-flat ground (or a flat target), and seed 000 Eq. 2-3 for the same pixel's
+[SEED001] Eq. 4-8 for a pixel that images the centre dot of a projector on
+flat ground (or a flat target), and [SEED000] Eq. 2-3 for the same pixel's
 laser and Sun signals. Geometry comes from :mod:`slsim.rig`; spectra from
 :mod:`slsim.spectral`.
 """
@@ -77,7 +77,7 @@ class LaserSpot:
 
 
 def laser_spot(scene: Scene, projector: Projector, geometry: DotGeometry) -> LaserSpot:
-    """Seed 001 Sec II: beam power, Gaussian spot size and irradiance
+    """[SEED001] Sec II: beam power, Gaussian spot size and irradiance
     (normal to the beam), peak and averaged over the centre pixel's
     footprint. The footprint is taken in the plane normal to the beam at
     the camera range (exact for a surface normal to both)."""
@@ -92,7 +92,7 @@ def laser_spot(scene: Scene, projector: Projector, geometry: DotGeometry) -> Las
 
 
 def sun_rate_e_per_s(scene: Scene, geometry: DotGeometry, response: CameraResponse) -> float:
-    """Seed 000 Eq. 3 / seed 001 Eq. 6-7: Sun photo-electrons per second
+    """[SEED000] Eq. 3 / [SEED001] Eq. 6-7: Sun photo-electrons per second
     in the pixel, direct beam through the surface's photometric function
     plus any diffuse sky (Lambertian)."""
     spectra = solar_spectra(scene)
@@ -113,7 +113,7 @@ def sun_rate_e_per_s(scene: Scene, geometry: DotGeometry, response: CameraRespon
 
 def laser_rate_e_per_s(scene: Scene, projector: Projector, geometry: DotGeometry, spot: LaserSpot,
                        response: CameraResponse) -> float:
-    """Seed 000 Eq. 2 / seed 001 Eq. 6-7 for the laser: the centre pixel's
+    """[SEED000] Eq. 2 / [SEED001] Eq. 6-7 for the laser: the centre pixel's
     rate from the beam's pixel-mean irradiance, spread over the laser line."""
     wl = rad.line_grid_nm(projector.wavelength_nm, projector.line_width_nm)
     g = rad.gaussian_line_shape_per_nm(wl, projector.wavelength_nm, projector.line_width_nm)
@@ -132,7 +132,7 @@ def led_irradiance_w_per_m2(scene: Scene) -> float:
 
 
 def led_rate_e_per_s(scene: Scene, response: CameraResponse) -> float:
-    """Seed 001 Sec II: the LED bank's rate, its spectrum normalised to the
+    """[SEED001] Sec II: the LED bank's rate, its spectrum normalised to the
     bank's on-axis irradiance, at normal incidence on a Lambertian target."""
     if scene.leds is None:
         return 0.0

@@ -1,4 +1,4 @@
-"""Thermal and wavelength error terms of seed 001 (Sec I, Table 2, Fig. 3).
+"""Thermal and wavelength error terms of [SEED001] (Sec I, Table 2, Fig. 3).
 
 Triangulation with a camera at the origin and a laser at baseline b on
 camera x: a dot at depth Z is seen at x/f = X/Z. If the calibration
@@ -14,14 +14,14 @@ import math
 
 def length_at_temperature_m(length_m: float, cte_per_k: float, from_temperature_c: float,
                             to_temperature_c: float) -> float:
-    """Linear thermal expansion, L (1 + alpha dT) (seed 001: 40 mm of
+    """Linear thermal expansion, L (1 + alpha dT) ([SEED001]: 40 mm of
     aluminium from 20 C to -60 C shrinks to about 39.93 mm)."""
     return length_m * (1.0 + cte_per_k * (to_temperature_c - from_temperature_c))
 
 
 def dot_angle_shift_rad(baseline_change_m: float, distance_m: float) -> float:
     """Angular shift of a dot seen from the camera when the baseline
-    changes by db: db / Z (seed 001: 0.08 deg)."""
+    changes by db: db / Z ([SEED001]: 0.08 deg)."""
     return baseline_change_m / distance_m
 
 

@@ -23,7 +23,7 @@ distorted with the forward model.
 
 *Etendue*: the exact on-axis etendue of one pixel behind a circular pupil,
 G = p_x p_y pi sin^2(theta) = p_x p_y pi / (1 + 4 N^2), with N = f / D.
-The paraxial form p_x p_y pi / (4 N^2) = p_x p_y A_a / f^2 of seed 001
+The paraxial form p_x p_y pi / (4 N^2) = p_x p_y A_a / f^2 of [SEED001]
 Eq. 6 is high by 1 / (4 N^2): +0.8 % at F/5.6, +13 % at F/1.4, +0.1 % at
 F/16. Off axis, slsim applies the natural vignetting cos^4(phi) of each
 pixel centre (phi the angle to the optical axis) [SLATER1980].
@@ -94,7 +94,7 @@ class CameraModel:
 
     def footprint_m(self, range_m: float) -> tuple[float, float]:
         """Sides of one pixel's footprint on a plane normal to the line of
-        sight at ``range_m`` (seed 000 Eq. 5)."""
+        sight at ``range_m`` ([SEED000] Eq. 5)."""
         return self.pixel_pitch_x_m * range_m / self.focal_length_m, self.pixel_pitch_y_m * range_m / self.focal_length_m
 
     # ------------------------------------------------------------------ pixel <-> ray

@@ -20,7 +20,7 @@ class CameraResponse:
     lens: Curve
 
     def electrons_per_joule(self, wavelength_nm) -> np.ndarray:
-        """Seed 001 Eq. 7-8 per watt: [e- J^-1]."""
+        """[SEED001] Eq. 7-8 per watt: [e- J^-1]."""
         wl = np.asarray(wavelength_nm, float)
         return rad.electrons_per_joule(wl, self.quantum_efficiency(wl), self.filter(wl), self.lens(wl))
 

@@ -1,5 +1,5 @@
 """Sensor figures that the closed-form budget and the detector chain share
-(EMVA 1288 names [EMVA1288]; seed 001 Sec II)."""
+(EMVA 1288 names [EMVA1288]; [SEED001] Sec II)."""
 
 from __future__ import annotations
 
@@ -27,8 +27,8 @@ def quantisation_noise_e(gain_dn_per_e: float) -> float:
     """ADC quantisation noise in electrons: one code step 1/K, uniform,
     sigma_q = 1 / (K sqrt(12)) [EMVA1288].
 
-    At the full-scale gain of seed 001 (1e5 e- into 8 bits, K = 255 / 1e5)
-    this is 1e5 / (255 sqrt 12) = 113.2 e- (seed 001: 113 e-).
+    At the full-scale gain of [SEED001] (1e5 e- into 8 bits, K = 255 / 1e5)
+    this is 1e5 / (255 sqrt 12) = 113.2 e- ([SEED001]: 113 e-).
     """
     return 1.0 / (gain_dn_per_e * math.sqrt(12.0))
 

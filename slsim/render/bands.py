@@ -10,7 +10,7 @@ The region follows from epipolar geometry. The projector sits at
 ``baseline_m`` along camera +x and every beam is a ray o + t d from it. In
 the camera frame its image is u = f_x (b + t d_x) / (t d_z) + c_x,
 v = f_y d_y / d_z + c_y: **each beam's dot stays on one image row,
-whatever the terrain** (seed 000 Sec IV relies on this), and slides along
+whatever the terrain** ([SEED000] Sec IV relies on this), and slides along
 it from u(t -> inf) = f_x d_x / d_z + c_x towards the projector's side as
 the range shrinks. So the band of beam k is the ``window_px`` rows around
 row v_k, over the columns the dot reaches for ranges from

@@ -61,7 +61,7 @@ class BeamState:
 def beam_powers_w(projector: Projector) -> np.ndarray:
     """Per-beam power: equal shares of P eta_g eta_o, each beam scaled by a
     factor in [1 - nonuniformity, 1] and renormalised so the brightest beam
-    has factor 1 (seed 001 Sec II: "varies up to 30 % relative to the
+    has factor 1 ([SEED001] Sec II: "varies up to 30 % relative to the
     brightest beam"); total power is conserved.
 
     The pattern is a property of the instrument: drawn from the projector's

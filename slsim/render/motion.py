@@ -1,4 +1,4 @@
-"""Motion blur from the rover's motion during an exposure (seed 000 Sec VI).
+"""Motion blur from the rover's motion during an exposure ([SEED000] Sec VI).
 
 Two ways to integrate the passes over an exposure of ``exposure_s`` while
 the rover drives at ``speed_m_per_s`` along its forward axis:

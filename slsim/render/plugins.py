@@ -4,16 +4,16 @@ Both are Python plugins, traced into the LLVM/CUDA kernels. They are
 defined inside :func:`register` because their base classes exist only once
 a variant is set.
 
-``slsim_photometric`` (BSDF): seed 000 Eq. 4 with McEwen's L(alpha)
+``slsim_photometric`` (BSDF): [SEED000] Eq. 4 with McEwen's L(alpha)
 (``model = lunar_lambert``) or L = 0 (``model = lambertian``), albedo from
 a spectral texture times an optional per-vertex ``vertex_albedo_scale``.
 
 ``slsim_led`` (emitter): a point source with a generalised Lambertian
 intensity profile, I(theta) = I0 cos^m(theta) about its axis, m set by the
 full angle at half intensity (m = 1 for a 120 deg LED) [MORENO2008]: the
-LED bank of seed 001 Sec II, E = I(theta) cos(i) / d^2 on the target.
+LED bank of [SEED001] Sec II, E = I(theta) cos(i) / d^2 on the target.
 
-``slsim_beams`` (emitter): N collimated Gaussian beams (seed 001 Sec II),
+``slsim_beams`` (emitter): N collimated Gaussian beams ([SEED001] Sec II),
 a delta-direction emitter. For a shading point it returns the irradiance
 of the beam whose normalised transverse distance is smallest, normal to
 that beam: E = 2 P / (pi w_x w_y) exp(-2 (x^2/w_x^2 + y^2/w_y^2)), with
@@ -56,7 +56,7 @@ def register() -> None:
             return a
 
         def _factor(self, si, wo):
-            """R/R0 of seed 000 Eq. 4 divided by cos(i): the BRDF x pi."""
+            """R/R0 of [SEED000] Eq. 4 divided by cos(i): the BRDF x pi."""
             cos_i = mi.Frame3f.cos_theta(wo)
             cos_e = mi.Frame3f.cos_theta(si.wi)
             if not self.lunar:

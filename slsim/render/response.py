@@ -3,7 +3,7 @@
 A pass's film integrates SRF(lambda) L(lambda) over wavelength. With
 SRF = QE x filter x lens x lambda / (h c) [e- J^-1] the film outputs
 photo-electrons s^-1 m^-2 sr^-1; times the pixel etendue p_x p_y A_a / f^2
-that is e-/s per pixel (seed 001 Eq. 6-8).
+that is e-/s per pixel ([SEED001] Eq. 6-8).
 
 Every pass folds its light's spectrum into the SRF and uses an emitter
 that is flat in wavelength (value 1): the laser's normalised line shape

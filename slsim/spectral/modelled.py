@@ -1,7 +1,7 @@
 """How every modelled curve in ``spectra/`` is made (run to regenerate).
 
-No public tabulation was found for the Apollo soils of seed 000 Fig. 1, for
-the Sony ICX267 QE curve, or for the PIXL filter, lens and CCD of seed 001
+No public tabulation was found for the Apollo soils of [SEED000] Fig. 1, for
+the Sony ICX267 QE curve, or for the PIXL filter, lens and CCD of [SEED001]
 Fig. 5. Each is modelled here from published anchor values, and the CSV
 header says so. ``python -m slsim.spectral.modelled [DIR]`` rewrites the
 files; the test suite checks that the committed files equal this output.
@@ -79,7 +79,7 @@ FINE = np.arange(300.0, 1200.5, 0.5)
 _ICX267_RELATIVE = {300: 0.0, 350: 0.10, 400: 0.45, 450: 0.80, 500: 0.97, 530: 1.00, 550: 0.98,
                     600: 0.88, 650: 0.74, 700: 0.58, 750: 0.44, 800: 0.32, 850: 0.22, 900: 0.14,
                     950: 0.08, 1000: 0.04, 1050: 0.015, 1100: 0.0, 1200: 0.0}
-# PIXL microASC CCD: seed 001 Fig. 5 (bottom) and text, "QE of 65% at the
+# PIXL microASC CCD: [SEED001] Fig. 5 (bottom) and text, "QE of 65% at the
 # peak around 500 nm", shape read from the figure.
 _PIXL_QE = {300: 0.0, 350: 0.15, 400: 0.42, 450: 0.60, 500: 0.65, 550: 0.63, 600: 0.58, 650: 0.51,
             700: 0.44, 750: 0.37, 800: 0.30, 850: 0.23, 900: 0.16, 950: 0.09, 1000: 0.045,
@@ -90,13 +90,13 @@ _LENS = {300: 0.0, 340: 0.10, 370: 0.55, 400: 0.85, 450: 0.92, 700: 0.92, 900: 0
          1000: 0.85, 1100: 0.80, 1200: 0.76}
 # PIXL lens: a miniature F/16 lens whose AR coatings are optimised for the
 # 832 nm laser band (assumed): ~92 % at the laser, lower across the visible
-# where NIR-centred coatings reflect more. Seed 001 Fig. 5 (top) shows lens
+# where NIR-centred coatings reflect more. [SEED001] Fig. 5 (top) shows lens
 # and filter together; no separate lens curve is published.
 _LENS_PIXL = {300: 0.0, 350: 0.15, 400: 0.55, 500: 0.65, 600: 0.72, 700: 0.82, 800: 0.90, 832: 0.92,
               900: 0.91, 1000: 0.87, 1100: 0.82, 1200: 0.78}
 # Lunar soils: reflectance factor anchors read from published laboratory
 # spectra (Pieters et al., Lunar Soil Characterization Consortium; RELAB)
-# as reproduced in seed 000 Fig. 1. 12001: Apollo 12 mare soil; 14163:
+# as reproduced in [SEED000] Fig. 1. 12001: Apollo 12 mare soil; 14163:
 # Apollo 14 Fra Mauro soil; 67641: Apollo 16 immature highland soil (North
 # Ray crater). Red-sloped, with the weak 1 um pyroxene/glass band.
 _SOIL_12001 = {300: 0.045, 400: 0.065, 500: 0.080, 600: 0.093, 750: 0.110, 900: 0.121, 1000: 0.125,

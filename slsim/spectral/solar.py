@@ -4,11 +4,11 @@ Three sources, chosen per scene:
 
 * ``blackbody`` -- Planck radiator at the solar effective temperature,
   scaled by the solid angle of the solar disc at the body's distance
-  (seed 001 Eq. 1-3; seed 000 Sec III for the airless Moon).
+  ([SEED001] Eq. 1-3; [SEED000] Sec III for the airless Moon).
 * ``astm_g173_extraterrestrial`` / ``astm_g173_direct`` /
   ``astm_g173_global`` -- the ASTM G173-03 reference spectra (AM0, AM1.5
   direct+circumsolar, AM1.5 global tilted 37 deg) as shipped by pvlib.
-* ``spectrl2`` -- Bird & Riordan (1986) SPECTRL2 clear-sky model (pvlib),
+* ``spectrl2`` -- Bird & Riordan (1986) SPECTRL2 clear-sky model [BIRD1986] (pvlib [PVLIB]),
   giving a terrestrial direct beam and diffuse sky at any Sun elevation.
 
 All spectra are returned as :class:`~slsim.spectral.Curve` objects whose
@@ -33,7 +33,7 @@ ORBIT_POSITIONS = ("mean", "perihelion", "aphelion")
 def mars_sun_distance_au(orbit_position: str = "mean") -> float:
     """Sun--Mars distance [AU] at perihelion a(1-e), aphelion a(1+e), or mean.
 
-    "mean" is the distance averaged over the mean anomaly (seed 001 Sec II),
+    "mean" is the distance averaged over the mean anomaly ([SEED001] Sec II),
     which for a Kepler orbit is <r>_M = a (1 + e^2/2).
     """
     a, e = k.MARS_SEMI_MAJOR_AXIS_AU, k.MARS_ECCENTRICITY
@@ -56,7 +56,7 @@ def solar_total_irradiance_w_per_m2(distance_au: float,
                                     temperature_k: float = k.SOLAR_EFFECTIVE_TEMPERATURE_K) -> float:
     """Total solar irradiance from the Stefan--Boltzmann law [W m^-2].
 
-    Seed 001 Eq. 1--3: M = eps sigma T^4 (eps = 1), E = M R_sun^2 / D^2.
+    [SEED001] Eq. 1--3: M = eps sigma T^4 (eps = 1), E = M R_sun^2 / D^2.
     """
     exitance = k.STEFAN_BOLTZMANN_W_PER_M2_K4 * temperature_k**4
     d_m = distance_au * k.ASTRONOMICAL_UNIT_M
@@ -71,7 +71,7 @@ def sd_sun_blackbody(distance_au: float, temperature_k: float = k.SOLAR_EFFECTIV
 
     E(lambda) = pi B(lambda, T) (R_sun / D)^2, with Planck's B from
     colour-science (:func:`colour.sd_blackbody`, W sr^-1 m^-2 nm^-1).
-    Over the default 100 nm -- 30 um it integrates to seed 001 Eq. 3
+    Over the default 100 nm -- 30 um it integrates to [SEED001] Eq. 3
     within 0.1 %.
     """
     import colour

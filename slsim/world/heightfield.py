@@ -101,7 +101,7 @@ def add_pit(hf: Heightfield, cx: float, cy: float, diameter_m: float, depth_m: f
 def add_gravel(hf: Heightfield, rng: np.random.Generator, per_m2: float, diameter_m: float, height_m: float,
                albedo_log_sigma: float) -> None:
     """Pebbles as hemispheroidal bumps, each with its own albedo factor
-    exp(sigma N(0,1) - sigma^2/2) (mean 1): seed 000's occluders and
+    exp(sigma N(0,1) - sigma^2/2) (mean 1): [SEED000]'s occluders and
     variegation."""
     area = np.ptp(hf.x_m) * np.ptp(hf.y_m)
     n = rng.poisson(per_m2 * area)

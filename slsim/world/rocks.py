@@ -1,4 +1,4 @@
-"""Closed rock meshes of the four obstacle classes of seed 000 Fig. 10.
+"""Closed rock meshes of the four obstacle classes of [SEED000] Fig. 10.
 
 * ``large_angular``: a faceted convex hull of 14-22 points on a flattened
   ellipsoid (polar-region boulders);

@@ -1,4 +1,4 @@
-"""PIXL targets of seed 001, built in the target's own plane frame.
+"""PIXL targets of [SEED001], built in the target's own plane frame.
 
 Target frame: u, v in the plane (u along the projection of camera x), w
 along the plane normal towards the camera. :func:`to_world` maps it into
@@ -48,7 +48,7 @@ def _clip_half_plane(size: float, angle_rad: float, offset: tuple[float, float],
 
 
 def edge_target(t: PixlTarget, bright_albedo: SpectrumRef) -> list[tuple[trimesh.Trimesh, SpectrumRef]]:
-    """Black/white halves with an exactly sharp boundary (seed 001 Fig. 14):
+    """Black/white halves with an exactly sharp boundary ([SEED001] Fig. 14):
     the bright half has the surface's albedo (a number or a curve name), the
     dark half ``t.dark_albedo``."""
     a = math.radians(t.edge_angle_deg)
@@ -62,7 +62,7 @@ def edge_target(t: PixlTarget, bright_albedo: SpectrumRef) -> list[tuple[trimesh
 
 def step_target(t: PixlTarget) -> list[trimesh.Trimesh]:
     """A plane with a ``step_height_m`` step along v at u = offset_u: the
-    u > offset half is raised towards the camera (seed 001 Fig. 15)."""
+    u > offset half is raised towards the camera ([SEED001] Fig. 15)."""
     h, u0 = t.size_m / 2, t.offset_m[0]
     low = _rect(-h, u0, -h, h, 0.0)
     high = _rect(u0, h, -h, h, t.step_height_m)
@@ -72,7 +72,7 @@ def step_target(t: PixlTarget) -> list[trimesh.Trimesh]:
 
 def abraded_basalt(t: PixlTarget, rng: np.random.Generator) -> list[trimesh.Trimesh]:
     """Rough basalt with a flat abraded disc cut ``abrasion_depth_m`` below
-    the surrounding rock, and a dimple inside it (seed 001 Fig. 20-21)."""
+    the surrounding rock, and a dimple inside it ([SEED001] Fig. 20-21)."""
     n = int(round(t.size_m / t.grid_spacing_m)) + 1
     c = np.linspace(-t.size_m / 2, t.size_m / 2, n)
     U, V = np.meshgrid(c, c)
