@@ -8,7 +8,6 @@ message naming the file, the field and the problem, and exits with code 2.
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 from pathlib import Path
@@ -58,20 +57,10 @@ def _load(scene_path: Path):
     return scene
 
 
-def _jsonable(obj):
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if hasattr(obj, "tolist"):
-        return _jsonable(obj.tolist())
-    return obj
-
-
 def _print_json(data: dict) -> None:
-    typer.echo(json.dumps(_jsonable(data), indent=2, allow_nan=False))
+    from slsim.products.io import to_json
+
+    typer.echo(to_json(data))
 
 
 SceneArg = typer.Argument(..., metavar="SCENE", help="Scene YAML file, e.g. scenes/bumper_night_1p2m.yaml.",

@@ -214,9 +214,11 @@ def test_ambient_noise_does_not_change_at_the_dots(renderer, scene_kit):
     """No seam where the labels are: the Monte Carlo noise of an ambient
     pass (the difference of two seeds) is the same at dot pixels as at
     other pixels of the refined band they sit in. Before the fix dot windows
-    were 256 spp in a 1 spp frame: noise 16x lower exactly at the dots.
-    Tolerance: the ratio of RMS noise, dot pixels to the rest of the band,
-    within [0.6, 1.6] (a few hundred pixels of heavy-tailed shadow noise)."""
+    were 256 spp in a 1 spp frame: the typical noise 4-5x lower exactly at
+    the dots. Statistic: the median absolute relative noise (robust to the
+    heavy tails of pebble-shadow edges), dot pixels over the rest of the
+    band, within [0.5, 2] (~200 lit dot pixels; measured 1.2-1.4 over
+    three seed pairs, against 4.2-4.5 for unrefined pixels of the rows)."""
     from slsim.render.passes import render_passes
 
     scene = scene_kit.load("lunar_polar_day")
@@ -233,6 +235,6 @@ def test_ambient_noise_does_not_change_at_the_dots(renderer, scene_kit):
     for x0, y0 in rs.layout.bands.origins:
         same_rows[y0 + 3:y0 + rs.layout.bands.height - 3, x0:x0 + rs.layout.bands.width] = True
     lit = (a.images["sun"] > 0) & (b.images["sun"] > 0)
-    rms = lambda m: float(np.sqrt(np.mean(noise[m & lit] ** 2)))  # noqa: E731
-    ratio = rms(at_dots) / rms(same_rows & ~at_dots)
-    assert 0.6 < ratio < 1.6
+    mad = lambda m: float(np.median(np.abs(noise[m & lit])))  # noqa: E731
+    ratio = mad(at_dots) / mad(same_rows & ~at_dots)
+    assert 0.5 < ratio < 2.0

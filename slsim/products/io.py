@@ -116,29 +116,30 @@ def write_preview_png(path: Path, images: dict[str, np.ndarray], weights: dict[s
     Image.fromarray(tone_map(ambient, laser)).save(path, format="PNG")
 
 
-def _default(obj):
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, (np.floating, np.integer, np.bool_)):
-        return obj.item()
-    raise TypeError(type(obj).__name__)
-
-
-def _finite_only(obj):
-    """JSON has no NaN or Infinity: non-finite numbers become ``null``."""
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
+def jsonable(obj):
+    """Plain JSON values: arrays become lists, numpy scalars numbers, and
+    non-finite numbers ``null`` (JSON has no NaN or Infinity)."""
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
     if isinstance(obj, dict):
-        return {k: _finite_only(v) for k, v in obj.items()}
+        return {k: jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [_finite_only(v) for v in obj]
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return jsonable(obj.tolist())
+    if isinstance(obj, (np.integer, np.bool_)):
+        return obj.item()
     return obj
+
+
+def to_json(record: dict) -> str:
+    """Strict JSON text of a record (see :func:`jsonable`)."""
+    return json.dumps(jsonable(record), indent=2, allow_nan=False)
 
 
 def write_scene_json(path: Path, record: dict) -> None:
     """``scene.json`` as strict JSON (non-finite numbers written as null)."""
-    plain = json.loads(json.dumps(record, default=_default))
-    Path(path).write_text(json.dumps(_finite_only(plain), indent=2, allow_nan=False) + "\n")
+    Path(path).write_text(to_json(record) + "\n")
 
 
 def read_scene_json(path: Path) -> dict:

@@ -99,7 +99,36 @@ def register() -> None:
 
     jit = dr.is_jit_v(mi.Float)
 
-    class GaussianBeams(mi.Emitter):
+    class DeltaEmitter(mi.Emitter):
+        """What slsim's delta emitters share: they are reached only by
+        emitter sampling (``sample_direction``), never hit by a ray, and
+        emit no rays of their own."""
+
+        def pdf_direction(self, it, ds, active=True):
+            return mi.Float(0.0)
+
+        def eval_direction(self, it, ds, active=True):
+            return mi.Spectrum(0.0)
+
+        def eval(self, si, active=True):
+            return mi.Spectrum(0.0)
+
+        def sample_ray(self, time, sample1, sample2, sample3, active=True):
+            return mi.Ray3f(), mi.Spectrum(0.0)
+
+        def sample_wavelengths(self, si, sample, active=True):
+            return mi.Spectrum(0.0), mi.Spectrum(0.0)
+
+        def bbox(self):
+            return mi.ScalarBoundingBox3f()
+
+        def traverse(self, callback):
+            mi.Emitter.traverse(self, callback)  # sampling_weight; geometry moves by set_*()
+
+        def parameters_changed(self, keys):
+            mi.Emitter.parameters_changed(self, keys)
+
+    class GaussianBeams(DeltaEmitter):
         def __init__(self, props):
             mi.Emitter.__init__(self, props)
             self.m_flags = mi.EmitterFlags.DeltaDirection
@@ -164,34 +193,10 @@ def register() -> None:
             ds.emitter = mi.EmitterPtr(self) if jit else self
             return ds, mi.Spectrum(dr.select(active & (best_t > 0), best_e, 0.0))
 
-        def pdf_direction(self, it, ds, active=True):
-            return mi.Float(0.0)
-
-        def eval_direction(self, it, ds, active=True):
-            return mi.Spectrum(0.0)
-
-        def eval(self, si, active=True):
-            return mi.Spectrum(0.0)
-
-        def sample_ray(self, time, sample1, sample2, sample3, active=True):
-            return mi.Ray3f(), mi.Spectrum(0.0)
-
-        def sample_wavelengths(self, si, sample, active=True):
-            return mi.Spectrum(0.0), mi.Spectrum(0.0)
-
-        def bbox(self):
-            return mi.ScalarBoundingBox3f()
-
-        def traverse(self, callback):
-            mi.Emitter.traverse(self, callback)  # sampling_weight; beams move by set_beams()
-
-        def parameters_changed(self, keys):
-            mi.Emitter.parameters_changed(self, keys)
-
         def to_string(self):
             return f"GaussianBeams[{self.count} beams]"
 
-    class LedSource(mi.Emitter):
+    class LedSource(DeltaEmitter):
         def __init__(self, props):
             mi.Emitter.__init__(self, props)
             self.m_flags = mi.EmitterFlags.DeltaPosition
@@ -234,30 +239,6 @@ def register() -> None:
             ds.dist = dist
             ds.emitter = mi.EmitterPtr(self) if jit else self
             return ds, mi.Spectrum(dr.select(active & (cos_theta > 0), value, 0.0))
-
-        def pdf_direction(self, it, ds, active=True):
-            return mi.Float(0.0)
-
-        def eval_direction(self, it, ds, active=True):
-            return mi.Spectrum(0.0)
-
-        def eval(self, si, active=True):
-            return mi.Spectrum(0.0)
-
-        def sample_ray(self, time, sample1, sample2, sample3, active=True):
-            return mi.Ray3f(), mi.Spectrum(0.0)
-
-        def sample_wavelengths(self, si, sample, active=True):
-            return mi.Spectrum(0.0), mi.Spectrum(0.0)
-
-        def bbox(self):
-            return mi.ScalarBoundingBox3f()
-
-        def traverse(self, callback):
-            mi.Emitter.traverse(self, callback)  # sampling_weight; the frame moves by set_frame()
-
-        def parameters_changed(self, keys):
-            mi.Emitter.parameters_changed(self, keys)
 
         def to_string(self):
             return f"LedSource[I0={self.intensity:g} W/sr, m={self.exponent:g}]"
