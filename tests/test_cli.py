@@ -7,7 +7,6 @@ import sys
 import pytest
 from typer.testing import CliRunner
 
-from conftest import SCENES
 from slsim.cli import app
 
 runner = CliRunner()
@@ -19,26 +18,34 @@ def _json(*args):
     return json.loads(result.stdout)
 
 
-def test_design_json_keys():
-    d = _json("design", str(SCENES / "bumper_night_1p2m.yaml"), "--json")
+def test_design_json_is_the_library_report(scene_dir, scene_kit):
+    from slsim.design import design
+
+    d = _json("design", str(scene_dir / "bumper_night_1p2m.yaml"), "--json")
+    report = design(scene_kit.load("bumper_night_1p2m")).to_dict()
     for key in ("min_disparity_px", "range_resolution_m_per_px", "beams_required", "dot_spacing_px",
                 "contrast_ratio", "contrast_ok", "stop_distance_ok"):
-        assert key in d
-    assert d["min_disparity_px"] == pytest.approx(15.9, rel=0.05)
+        assert d[key] == report[key]
+    assert d["min_disparity_px"] == pytest.approx(15.9, rel=0.05)  # seed 000 Sec V (r = 1.18 m there)
 
 
-def test_budget_json_keys():
-    b = _json("budget", str(SCENES / "pixl_sparse.yaml"), "--json")
+def test_budget_json_is_the_library_report(scene_dir, scene_kit):
+    from slsim.design import budget
+
+    b = _json("budget", str(scene_dir / "pixl_sparse.yaml"), "--json")
+    report = budget(scene_kit.load("pixl_sparse")).to_dict()
     assert set(b["electron_rate_e_per_s"]) >= {"sun", "laser", "led"}
     assert set(b["noise_e"]) >= {"shot", "read", "quantisation", "dark"}
-    assert b["snr"] == pytest.approx(297, rel=0.01)
-    assert b["exposure_to_full_well_s"] == pytest.approx(11.5e-3, rel=0.15)
+    for group in ("electron_rate_e_per_s", "noise_e"):
+        assert b[group] == pytest.approx(report[group], rel=1e-12)
+    assert b["snr"] == pytest.approx(report["snr"], rel=1e-12)
+    assert b["exposure_to_full_well_s"] == pytest.approx(report["exposure_to_full_well_s"], rel=1e-12)
 
 
-def test_tables_print():
-    out = runner.invoke(app, ["design", str(SCENES / "bumper_day_1p2m.yaml")])
+def test_tables_print(scene_dir):
+    out = runner.invoke(app, ["design", str(scene_dir / "bumper_day_1p2m.yaml")])
     assert out.exit_code == 0 and "min disparity" in out.stdout and "contrast" in out.stdout
-    out = runner.invoke(app, ["budget", str(SCENES / "pixl_dense.yaml")])
+    out = runner.invoke(app, ["budget", str(scene_dir / "pixl_dense.yaml")])
     assert out.exit_code == 0 and "SNR" in out.stdout
 
 
@@ -63,6 +70,7 @@ def test_missing_scene_file_exits_2(tmp_path):
 
 
 def test_import_is_light():
+    """A fresh interpreter (the point of the test: what importing loads)."""
     code = ("import sys, slsim, slsim.config, slsim.cli; "
             "heavy = [m for m in ('mitsuba', 'drjit', 'colour', 'pvlib', 'matplotlib') if m in sys.modules]; "
             "print(heavy)")
@@ -70,8 +78,8 @@ def test_import_is_light():
     assert out.stdout.strip() == "[]"
 
 
-def test_budget_plot_is_written(tmp_path):
+def test_budget_plot_is_written(tmp_path, scene_dir):
     out = tmp_path / "budget.png"
-    result = runner.invoke(app, ["budget", str(SCENES / "pixl_sparse.yaml"), "--plot", str(out)])
+    result = runner.invoke(app, ["budget", str(scene_dir / "pixl_sparse.yaml"), "--plot", str(out)])
     assert result.exit_code == 0
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 10_000

@@ -5,7 +5,6 @@ import math
 import numpy as np
 import pytest
 
-from conftest import load
 from slsim.design import design
 from slsim.design import geometry as geo
 from slsim.physics.optics import CameraModel
@@ -14,14 +13,14 @@ from slsim.rig import beam_directions_projector, intersect_plane, rig_pose
 F_PX = 3.5e-3 / 4.65e-6  # seed 000: f = 3.5 mm, 4.65 um pixels
 
 
-def test_min_disparity_matches_seed_000_analytic_value():
+def test_min_disparity_matches_seed_000_analytic_value(scene_kit):
     """Seed 000 Sec V: dd = 15.9 px for h = 10 cm (within 5 %).
 
     Assumptions: r = 1.2 m slant range (the night target distance of
     Fig. 13), 4.65 um pixel pitch, f = 3.5 mm, b = 0.26 m, theta = 28 deg.
     This gives 15.39 px; 15.9 px corresponds to r = 1.18 m.
     """
-    d = design(load("bumper_night_1p2m"))
+    d = design(scene_kit.load("bumper_night_1p2m"))
     assert d.min_disparity_px == pytest.approx(15.9, rel=0.05)
     assert d.min_disparity_px == pytest.approx(0.1 * 0.26 * F_PX / (1.2**2 * math.cos(math.radians(28))))
 
@@ -55,23 +54,33 @@ def test_stop_distance_arithmetic():
     assert geo.eq6_look_ahead_m(1.2, 28) == pytest.approx(1.2 * math.tan(math.radians(28)))
 
 
-def test_design_report_for_day_and_closer_configuration():
-    day = design(load("bumper_day_1p2m"))
-    near = design(load("bumper_day_0p7m"))
-    assert day.contrast_ratio > 1 and day.contrast_ok in (True, False)
+def test_design_report_for_day_and_closer_configuration(scene_kit):
+    day = design(scene_kit.load("bumper_day_1p2m"))
+    near = design(scene_kit.load("bumper_day_0p7m"))
+    assert day.contrast_ratio > 1
     # Seed 000 Sec VI: the closer target distance makes the dots brighter
     # relative to the terrain (inverse-square falloff and incidence).
     assert near.contrast_ratio > day.contrast_ratio
     assert near.min_disparity_px > day.min_disparity_px
-    night = design(load("bumper_night_1p2m"))
+    night = design(scene_kit.load("bumper_night_1p2m"))
     assert night.contrast_ratio is None and night.contrast_ok is True
     assert night.stop_distance_ok is True and night.beams_required == 11
 
 
-def test_dots_of_a_row_stay_on_one_image_row():
+@pytest.mark.parametrize("factor, ok", [(0.99, True), (1.01, False)])
+def test_contrast_verdict_follows_the_threshold(scene_kit, factor, ok):
+    """Eq. 1's verdict: the same day scene passes with the threshold T just
+    below its contrast ratio and fails with T just above it."""
+    ratio = design(scene_kit.load("bumper_day_1p2m")).contrast_ratio
+    d = design(scene_kit.variant("bumper_day_1p2m", **{"hazard.contrast_threshold": factor * ratio}))
+    assert d.contrast_ratio == pytest.approx(ratio, rel=1e-12)
+    assert d.contrast_ok == ok  # (a numpy bool: contrast_ratio is a numpy float)
+
+
+def test_dots_of_a_row_stay_on_one_image_row(scene_kit):
     """The epipolar property seed 000 Sec IV relies on: beams fanned in the
     baseline plane project onto one image row on any plane."""
-    s = load("bumper_night_1p2m")
+    s = scene_kit.load("bumper_night_1p2m")
     pose = rig_pose(s.rig)
     proj = s.projectors[0]
     dirs = beam_directions_projector(proj) @ pose.camera_to_rover.T

@@ -9,19 +9,24 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
 
-pytest.importorskip("mitsuba")
+pytestmark = pytest.mark.render
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
-def test_notebook_runs(path, tmp_path, monkeypatch):
+def test_notebook_runs(path, tmp_path, monkeypatch, scene_dir, renderer):
     cells = json.loads(path.read_text())["cells"]
     code = ["".join(c["source"]) for c in cells if c["cell_type"] == "code"]
     assert code
     # Run in a scratch copy of the root's layout: scenes and spectra are read, out/ is written.
     monkeypatch.chdir(tmp_path)
-    os.symlink(ROOT / "scenes", tmp_path / "scenes")
+    os.symlink(scene_dir, tmp_path / "scenes")
     namespace: dict = {}
     for i, src in enumerate(code):
         exec(compile(src, f"{path.name}[{i}]", "exec"), namespace)
     if path.name == "quickstart.ipynb":
         assert (tmp_path / "out" / "quickstart_dots.png").is_file()
+        # What the notebook prints is what the README promises.
+        assert namespace["d"].min_disparity_px == pytest.approx(15.39, abs=0.01)
+        assert namespace["dots"].visible.sum() == 11
+        # Auto-exposure: the brightest pixel at 230 of 255 (seed 000), within shot noise.
+        assert 222 <= namespace["pair"].laser_on.dn.max() <= 238

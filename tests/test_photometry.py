@@ -14,10 +14,14 @@ def test_mcewen_polynomial_values():
     # Monotone decrease over the lunar phase range the fit covers.
     a = np.linspace(0, 100, 101)
     assert np.all(np.diff(mcewen_limb_darkening(a)) < 0)
-    # Clamped to [0, 1] where the cubic leaves its fitted range.
-    wide = mcewen_limb_darkening(np.linspace(0, 180, 181))
-    assert wide.min() >= 0.0 and wide.max() <= 1.0
-    assert lunar_lambert_factor(60.0, 60.0, 150.0) >= 0.0
+    # The cubic, up to its root near 110 deg; clamped to 0 (Lambert) beyond.
+    root = min(r.real for r in np.roots([-1.46e-6, 2.42e-4, -0.019, 1.0]) if abs(r.imag) < 1e-9 and r.real > 0)
+    assert 100 < root < 120
+    a = np.linspace(0, 180, 181)
+    cubic = 1 - 0.019 * a + 2.42e-4 * a**2 - 1.46e-6 * a**3
+    np.testing.assert_allclose(mcewen_limb_darkening(a), np.where(a < root, cubic, 0.0), rtol=1e-12, atol=1e-15)
+    # L = 0 at 150 deg: the Lunar-Lambert factor is Lambert's cos(i).
+    assert lunar_lambert_factor(60.0, 60.0, 150.0) == pytest.approx(0.5, rel=1e-12)
 
 
 def test_lunar_lambert_limits():

@@ -1,134 +1,271 @@
-"""Rendered passes against analytic radiometry and ray-cast geometry.
+"""Rendered passes against independent radiometry and ray-cast geometry.
 
-Images are small (tens of pixels) and sample counts low; tolerances are
-those the issue sets (2 % per pixel, 3 % per dot, 0.3 px centroids)."""
+The expected rates are computed here, not by slsim's helpers: physical
+constants typed in, Planck's law, the scene's spectral curves read from
+``spectra/*.csv`` with numpy (slsim's data, not its code), the SPECTRL2
+sky straight from pvlib and the LED spectrum straight from colour-science,
+the camera and the beams from the rig's definition (frames as documented
+in :mod:`slsim.config.models`), the pixel etendue p_x p_y pi / (1 + 4 N^2)
+and each pixel's own cos^4. Images are small but keep the real field of
+view (``scene_kit.small``), so cos^4 and every off-axis term is tested.
+Each tolerance says what limits it (sample count, resolution)."""
 
 import math
 
 import numpy as np
 import pytest
 
-from conftest import SCENES
-from slsim.config import load_scene
-from slsim.config.models import Scene
+pytestmark = pytest.mark.render
 
-mi = pytest.importorskip("mitsuba")
-
-
-def _variant_ok():
-    from slsim.render.variant import ensure_variant
-
-    return ensure_variant()
-
-
-def _scene(name: str, **overrides) -> Scene:
-    """A shipped scene with a small sensor and flat ground, plus overrides."""
-    raw = load_scene(SCENES / f"{name}.yaml").model_dump()
-    raw["world"] = {"seed": 0}
-    for path, value in overrides.items():
-        node = raw
-        keys = path.split(".")
-        for k in keys[:-1]:
-            node = node[int(k)] if k.isdigit() else node[k]
-        node[int(keys[-1]) if keys[-1].isdigit() else keys[-1]] = value
-    return Scene.model_validate(raw)
+# --------------------------------------------------------------------------- independent references
+H_PLANCK_J_S = 6.62607015e-34  # exact (SI 2019)
+C_LIGHT_M_PER_S = 299792458.0  # exact
+K_BOLTZMANN_J_PER_K = 1.380649e-23  # exact (SI 2019)
+R_SUN_M = 6.957e8  # IAU 2015 B3 nominal solar radius
+AU_M = 1.495978707e11  # IAU 2012 B2
+#: Mars orbit (JPL approximate Keplerian elements, J2000): the mean
+#: distance over the mean anomaly is a (1 + e^2 / 2).
+MARS_A_AU, MARS_E = 1.52371034, 0.0933941
+#: Spectral integration grid [nm]: 0.1 nm, fine against every curve's
+#: tabulation (0.5 nm at the finest) and the 1 nm laser line.
+GRID_NM = np.arange(300.0, 1200.0 + 0.05, 0.1)
 
 
-def _small(scene: Scene, width: int, height: int, focal_mm: float | None = None) -> Scene:
-    raw = scene.model_dump()
-    raw["camera"]["sensor"]["width_px"], raw["camera"]["sensor"]["height_px"] = width, height
-    if focal_mm:
-        raw["camera"]["lens"]["focal_length_mm"] = focal_mm
-    return Scene.model_validate(raw)
+def _curve(ref, wavelength_nm):
+    """A scene spectrum: a number (flat) or ``spectra/<name>.csv`` read
+    here, linear between rows, outside them as its header's extrapolation."""
+    from pathlib import Path
+
+    wl = np.asarray(wavelength_nm, float)
+    if isinstance(ref, (int, float)):
+        return np.full_like(wl, float(ref))
+    lines = (Path(__file__).resolve().parents[1] / "spectra" / f"{ref}.csv").read_text().splitlines()
+    extrapolation = next(x.split(":", 1)[1].strip() for x in lines if x.startswith("# extrapolation"))
+    table = np.array([[float(v) for v in x.split(",")] for x in lines if x[:1].isdigit()])
+    edge = (0.0, 0.0) if extrapolation == "zero" else (table[0, 1], table[-1, 1])
+    return np.interp(wl, table[:, 0], table[:, 1], left=edge[0], right=edge[1])
 
 
-def _build(scene):
-    from slsim.render.scene import RenderScene
-    from slsim.world import build_world
+def _electrons_per_joule(scene, wavelength_nm):
+    """QE x filter x lens x lambda / (h c) [e- J^-1]."""
+    cam = scene.camera
+    wl = np.asarray(wavelength_nm, float)
+    return (_curve(cam.sensor.quantum_efficiency, wl) * _curve(cam.filter, wl) * _curve(cam.lens.transmission, wl)
+            * wl * 1e-9 / (H_PLANCK_J_S * C_LIGHT_M_PER_S))
 
-    return RenderScene(scene, build_world(scene))
+
+def _sun_irradiance(scene, wavelength_nm):
+    """pi B(lambda, T) (R_sun / D)^2 [W m^-2 nm^-1] of a blackbody Sun."""
+    sun = scene.environment.sun
+    assert sun.spectrum == "blackbody"
+    d_au = sun.distance_au or {"moon": 1.0, "earth": 1.0,
+                               "mars": MARS_A_AU * (1 + MARS_E**2 / 2)}[scene.environment.body]
+    lam = np.asarray(wavelength_nm, float) * 1e-9
+    b = 2 * H_PLANCK_J_S * C_LIGHT_M_PER_S**2 / lam**5 / np.expm1(
+        H_PLANCK_J_S * C_LIGHT_M_PER_S / (lam * K_BOLTZMANN_J_PER_K * sun.temperature_k)) * 1e-9
+    return math.pi * b * (R_SUN_M / (d_au * AU_M)) ** 2
 
 
-def _analytic_sun(scene: Scene, rs) -> np.ndarray:
-    """Per-pixel analytic Sun rate (seed 001 Eq. 4-7 / seed 000 Eq. 3-5) on
-    the flat ground, evaluated at each pixel centre's ground point."""
-    from slsim.physics import radiometry as rad
-    from slsim.design import sources
-    from slsim.physics.optics import CameraModel
-    from slsim.physics.response import camera_response
-    from slsim.physics.sunlight import solar_spectra, sun_direction
-    from slsim.photometry import radiance_factor
-    from slsim.rig import central_ground_point, intersect_plane
-    from slsim.spectral import resolve_curve
+def _etendue(scene) -> float:
+    """Pixel behind a circular pupil: p_x p_y pi / (1 + 4 N^2) [m^2 sr]."""
+    s, n = scene.camera.sensor, scene.camera.lens.f_number
+    return s.pixel_pitch_x_um * s.pixel_pitch_y_um * 1e-12 * math.pi / (1 + 4 * n * n)
 
+
+def _pupil_area_m2(scene) -> float:
+    """The pupil area that etendue implies, G f^2 / (p_x p_y) = pi f^2 / (1 + 4 N^2)."""
+    f, n = scene.camera.lens.focal_length_mm * 1e-3, scene.camera.lens.f_number
+    return math.pi * f * f / (1 + 4 * n * n)
+
+
+def _direction(elevation_deg, azimuth_deg):
+    """Unit vector, elevation above the horizontal, azimuth from +y clockwise from above."""
+    el, az = math.radians(elevation_deg), math.radians(azimuth_deg)
+    return np.array([math.cos(el) * math.sin(az), math.cos(el) * math.cos(az), math.sin(el)])
+
+
+def _ground_normal(scene):
+    t = scene.terrain
+    return _direction(90.0 - t.slope_deg, t.slope_azimuth_deg)
+
+
+def _camera_pose(scene):
+    """Camera centre and axes (columns: x right, y down, z optical axis) in
+    the rover frame, for a rig pitched theta from the downward vertical
+    whose axis meets the ground at the slant range."""
+    assert scene.rig.yaw_deg == 0 and scene.rig.roll_deg == 0
+    th, r = math.radians(scene.rig.pitch_deg), scene.rig.slant_range_m
+    z = np.array([0.0, math.sin(th), -math.cos(th)])
+    x = np.array([1.0, 0.0, 0.0])
+    return np.array([0.0, 0.0, r * math.cos(th)]), np.column_stack([x, np.cross(z, x), z])
+
+
+def _pixel_rays(scene, sub: int):
+    """Unit rover-frame ray directions through sub x sub points of every
+    pixel, (H sub, W sub, 3), and the cos^4 of their angle off the axis."""
     s, f = scene.camera.sensor, scene.camera.lens.focal_length_mm * 1e-3
-    v, u = np.mgrid[0:s.height_px, 0:s.width_px] + 0.5
-    cam_dirs = np.stack([(u - s.width_px / 2) * s.pixel_pitch_x_um * 1e-6 / f,
-                         (v - s.height_px / 2) * s.pixel_pitch_y_um * 1e-6 / f, np.ones_like(u)], -1)
-    dirs = cam_dirs.reshape(-1, 3) @ rs.pose.camera_to_rover.T
-    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
-    n = scene.terrain.normal
-    pts = intersect_plane(rs.pose.camera_position_m, dirs, central_ground_point(scene.rig), n)
-    sun = sun_direction(scene.environment.sun)
-    to_cam = -dirs
-    cos = lambda a, b: np.clip((a * b).sum(-1), -1, 1)  # noqa: E731
-    i = np.degrees(np.arccos(cos(np.broadcast_to(n, dirs.shape), np.broadcast_to(sun, dirs.shape))))
-    e = np.degrees(np.arccos(cos(np.broadcast_to(n, dirs.shape), to_cam)))
-    a = np.degrees(np.arccos(cos(np.broadcast_to(sun, dirs.shape), to_cam)))
-    factor = radiance_factor(scene.terrain.surface.material, i, e, a)
-    wl = rad.BROADBAND_GRID_NM
-    spec = (resolve_curve(scene.terrain.surface.albedo)(wl) * solar_spectra(scene).direct_normal(wl)
-            * camera_response(scene).electrons_per_joule(wl) / math.pi)
-    per_factor = CameraModel.from_scene(scene).etendue_m2_sr() * rad.integrate(spec, wl)
-    out = (factor * per_factor).reshape(s.height_px, s.width_px)
-    cos_phi = 1.0 / np.linalg.norm(cam_dirs, axis=-1)
-    return np.where(np.isfinite(pts[:, 0]).reshape(out.shape), out * cos_phi**4, 0.0)
+    offsets = (np.arange(sub) + 0.5) / sub
+    u = (np.arange(s.width_px)[:, None] + offsets).ravel() - s.width_px / 2
+    v = (np.arange(s.height_px)[:, None] + offsets).ravel() - s.height_px / 2
+    x, y = np.meshgrid(u * s.pixel_pitch_x_um * 1e-6 / f, v * s.pixel_pitch_y_um * 1e-6 / f)
+    _, axes = _camera_pose(scene)
+    d = np.stack([x, y, np.ones_like(x)], -1) @ axes.T
+    return d / np.linalg.norm(d, axis=-1, keepdims=True), 1.0 / (1.0 + x * x + y * y) ** 2
 
 
+def _pixel_mean(a, scene, sub: int):
+    s = scene.camera.sensor
+    return a.reshape(s.height_px, sub, s.width_px, sub).mean(axis=(1, 3))
+
+
+def _mcewen_lunar_lambert(cos_i, cos_e, phase_deg):
+    """Seed 000 Eq. 4, R / R0 = (1 - L) cos i + 2 L cos i / (cos i + cos e),
+    with McEwen's (1996) L(alpha) = 1 - 0.019 a + 2.42e-4 a^2 - 1.46e-6 a^3
+    (clamped to [0, 1] where the cubic leaves its fitted range)."""
+    a = phase_deg
+    ll = np.clip(1 - 0.019 * a + 2.42e-4 * a**2 - 1.46e-6 * a**3, 0.0, 1.0)
+    return (1 - ll) * cos_i + 2 * ll * cos_i / (cos_i + cos_e)
+
+
+def _expected_sun(scene, material: str | None = None, sub: int = 4):
+    """Sun pass [e-/s per pixel] on the scene's infinite ground plane:
+    rho(lambda) R(i, e, alpha) E_sun(lambda) / pi through the camera
+    response, times the etendue and cos^4, averaged over sub x sub points
+    of each pixel (what a box-filtered pixel measures)."""
+    material = material or scene.terrain.surface.material
+    d, cos4 = _pixel_rays(scene, sub)
+    n, s = _ground_normal(scene), _direction(scene.environment.sun.elevation_deg, scene.environment.sun.azimuth_deg)
+    assert np.all(d @ n < 0), "every pixel must see the ground plane"
+    cos_i, cos_e = s @ n, -d @ n
+    phase = np.degrees(np.arccos(np.clip(-d @ s, -1, 1)))
+    factor = (np.full_like(cos_e, cos_i) if material == "lambertian" else _mcewen_lunar_lambert(cos_i, cos_e, phase))
+    wl = GRID_NM
+    spectral = np.trapezoid(_curve(scene.terrain.surface.albedo, wl) * _sun_irradiance(scene, wl)
+                            * _electrons_per_joule(scene, wl), wl) / math.pi
+    return spectral * _etendue(scene) * _pixel_mean(factor * cos4, scene, sub)
+
+
+def _line_response(scene, projector):
+    """int g(lambda) QE F L lambda / (h c) dlambda over the Gaussian laser
+    line g of the projector's FWHM, normalised to 1 / nm [e- J^-1]."""
+    c, fwhm = projector.wavelength_nm, projector.line_width_nm
+    sigma = fwhm / (2 * math.sqrt(2 * math.log(2)))
+    wl = np.linspace(c - 6 * fwhm, c + 6 * fwhm, 4001)
+    g = np.exp(-0.5 * ((wl - c) / sigma) ** 2) / (sigma * math.sqrt(2 * math.pi))
+    return np.trapezoid(g * _electrons_per_joule(scene, wl), wl)
+
+
+def _beam_hits(scene, projector):
+    """Where each beam meets the ground plane, from the grating equation:
+    direction cosines (m_x sin gamma_x, m_y sin gamma_y) in the projector
+    frame (the periods put order 1 at the configured angles), the pattern
+    toed in about camera y towards the camera; the projector one baseline
+    along camera x. Rows of (N, 3), in no particular order."""
+    b = projector.beams
+    assert projector.toe_in_y_deg == 0
+    if b.layout == "row":
+        mx, my, gx, gy = np.arange(b.count) - (b.count - 1) / 2, np.zeros(b.count), b.inter_beam_angle_deg, 0.0
+    else:
+        my, mx = (m.ravel() for m in np.meshgrid(np.arange(b.rows) - (b.rows - 1) / 2,
+                                                 np.arange(b.columns) - (b.columns - 1) / 2, indexing="ij"))
+        gx, gy = b.pitch_x_deg, b.pitch_y_deg
+    u, v = mx * math.sin(math.radians(gx)), my * math.sin(math.radians(gy))
+    d = np.column_stack([u, v, np.sqrt(1 - u * u - v * v)])
+    t = math.radians(projector.toe_in_x_deg)
+    d = d @ np.array([[math.cos(t), 0, math.sin(t)], [0, 1, 0], [-math.sin(t), 0, math.cos(t)]])
+    cam, axes = _camera_pose(scene)
+    d = d @ axes.T
+    origin = cam + scene.rig.baseline_m * axes[:, 0]
+    n, p0 = _ground_normal(scene), cam + scene.rig.slant_range_m * axes[:, 2]
+    return origin + (((p0 - origin) @ n) / (d @ n))[:, None] * d
+
+
+def _collected_rate(scene, hit, power_w, albedo, line_response):
+    """Summed rate of a dot [e-/s]: the spot's intensity rho W cos(e) / pi
+    into the pupil's solid angle A_p cos(phi) / r^2 (see
+    test_radiometry_reference.py for the derivation), times the line's
+    electrons per joule."""
+    cam, axes = _camera_pose(scene)
+    to_cam = cam - hit
+    r = np.linalg.norm(to_cam)
+    cos_e, cos_phi = to_cam @ _ground_normal(scene) / r, -to_cam @ axes[:, 2] / r
+    return power_w * albedo * cos_e / math.pi * _pupil_area_m2(scene) * cos_phi / r**2 * line_response
+
+
+def _match(dots_hit_m, hits):
+    """Index of the independent hit nearest each ray-cast dot, and the distance."""
+    dist = np.linalg.norm(dots_hit_m[:, None, :] - hits[None, :, :], axis=-1)
+    return dist.argmin(1), dist.min(1)
+
+
+def _beam_powers(projector):
+    """The projector's per-beam powers. The pattern (up to
+    ``beam_nonuniformity`` below the brightest) is drawn by slsim from the
+    instrument's seed, so it has to come from the library; what can be
+    checked independently is checked: the total P eta_g eta_o, the
+    brightest and the faintest beam."""
+    from slsim.render.builder import beam_powers_w
+
+    p = beam_powers_w(projector)
+    total = projector.power_w * projector.grating_efficiency * projector.optics_efficiency
+    assert p.sum() == pytest.approx(total, rel=1e-12)
+    assert p.min() / p.max() == pytest.approx(1 - projector.beam_nonuniformity, rel=1e-12)
+    return p
+
+
+# --------------------------------------------------------------------------- flat planes under the Sun
 @pytest.fixture(scope="module")
-def lambert_plane():
-    _variant_ok()
-    sc = _small(_scene("pixl_sparse"), 48, 36)
-    return sc, _build(sc)
+def lambert_plane(scene_kit, renderer):
+    """PIXL's 0.25-albedo target under the mean-distance Mars Sun, on a
+    48 x 36 sensor with PIXL's real 30 x 23 deg field of view."""
+    scene = scene_kit.small(scene_kit.variant("pixl_sparse"), 48, 36)
+    return scene, scene_kit.build(scene)
 
 
-def test_flat_lambertian_plane_matches_analytic_rate(lambert_plane):
+def test_flat_lambertian_plane_matches_planck_and_the_modelled_curves(lambert_plane):
+    """Every pixel against Planck's law at Mars' mean distance through the
+    CSV curves, the etendue and the pixel's cos^4 (Sun on the target's
+    normal: cos i = 1). Noise-free pass (delta Sun, flat albedo), so
+    5e-4 per pixel covers colour-science's Planck c2 (5e-5), the 1 nm SRF
+    tabulation (2e-5), float32 and the pixel-centre cos^4 (3e-5), and
+    still resolves the paraxial etendue, 1 / (4 N^2) = 1e-3 high at F/16.
+    Measured: within 4e-5."""
     scene, rs = lambert_plane
     img = rs.render_group("sun", spp=4, seed=1)
-    ref = _analytic_sun(scene, rs)
-    assert np.all(ref > 0)
-    assert np.max(np.abs(img / ref - 1)) < 0.02
-    # Seed 001 Table 4 flavour: the closed-form budget agrees too.
-    from slsim.design import budget
-
-    assert np.median(img) == pytest.approx(budget(scene).electron_rate_e_per_s["sun"], rel=0.02)
+    expected = _expected_sun(scene)
+    assert expected.min() < 0.9 * expected.max()  # cos^4 over the field
+    np.testing.assert_allclose(img, expected, rtol=5e-4, atol=0)
 
 
-def test_flat_lunar_lambert_plane_matches_analytic_rate():
-    _variant_ok()
-    scene = _small(_scene("lunar_polar_day", **{"environment.sun.elevation_deg": 25.0,
-                                               "environment.sun.azimuth_deg": 150.0}), 40, 30)
-    rs = _build(scene)
-    img = rs.render_group("sun", spp=16, seed=2)  # albedo is red-sloped: spectral noise
-    ref = _analytic_sun(scene, rs)
-    assert np.all(ref > 0)
-    assert np.max(np.abs(img / ref - 1)) < 0.02
+def test_flat_lunar_lambert_plane_matches_eq4_per_pixel(scene_kit, renderer):
+    """Lunar-Lambert regolith (modelled 67641 albedo) under a 25 deg lunar
+    Sun: each pixel's own i, e and alpha in seed 000 Eq. 4 with McEwen's
+    L(alpha), against the rendered Sun pass.
+
+    The albedo is red-sloped, so each sample carries spectral noise: 1.3 %
+    per sample (measured), 0.16 % per pixel at 64 spp. Tolerance: 1 % per
+    pixel (6 sigma over 1200 pixels), and the mean over the image within
+    0.05 % (10 sigma of the mean; pixel-centre against pixel-average
+    geometry is 1e-4). Measured: max 0.6 %, mean 1e-4."""
+    scene = scene_kit.small(scene_kit.variant("lunar_polar_day", **{
+        "environment.sun.elevation_deg": 25.0, "environment.sun.azimuth_deg": 150.0}), 40, 30)
+    rs = scene_kit.build(scene)
+    img = rs.render_group("sun", spp=64, seed=2)
+    ratio = img / _expected_sun(scene)
+    assert np.max(np.abs(ratio - 1)) < 0.01
+    assert ratio.mean() == pytest.approx(1.0, abs=5e-4)
     # ... and it is not Lambert: the same plane as a Lambertian differs.
-    raw = scene.model_dump()
-    raw["terrain"]["surface"]["material"] = "lambertian"
-    lambert = _analytic_sun(Scene.model_validate(raw), rs)
-    assert np.median(np.abs(img / lambert - 1)) > 0.1
+    assert np.median(np.abs(img / _expected_sun(scene, "lambertian") - 1)) > 0.1
 
 
+# --------------------------------------------------------------------------- laser dots
 @pytest.fixture(scope="module")
-def night_dots():
-    _variant_ok()
+def night_dots(scene_kit, renderer):
     from slsim.render.passes import render_passes
 
-    sc = _scene("bumper_night_1p2m")
-    rs = _build(sc)
-    passes = render_passes(rs, seed=3)
-    return sc, rs, passes
+    scene = scene_kit.variant("bumper_night_1p2m")
+    rs = scene_kit.build(scene)
+    return scene, rs, render_passes(rs, seed=3)
 
 
 def _dot_tiles(rs, passes, group="laser_laser"):
@@ -143,6 +280,9 @@ def test_laser_pass_has_eleven_separate_dots_at_the_raycast_positions(night_dots
     scene, rs, passes = night_dots
     dots = passes.dots["laser_laser"]
     assert dots.visible.sum() == 11
+    # The ray cast lands where the grating equation says (1 um).
+    _, dist = _match(dots.hit_m, _beam_hits(scene, scene.projectors[0]))
+    assert dist.max() < 1e-6
     # Separate: spacing well above the window and a dark gap between dots.
     assert np.min(np.diff(np.sort(dots.pixel_uv[:, 0]))) > 15
     row = passes.images["laser_laser"][int(dots.pixel_uv[0, 1])]
@@ -155,28 +295,25 @@ def test_laser_pass_has_eleven_separate_dots_at_the_raycast_positions(night_dots
         assert math.hypot(cu - dots.pixel_uv[k, 0], cv - dots.pixel_uv[k, 1]) < 0.3
 
 
-def test_dot_energy_equals_beam_power_times_brdf_etendue_and_srf(night_dots):
-    """Sum over a dot = P_k rho/pi * A_a cos(e) cos(phi) / r^2 * integral(SRF g),
-    phi the dot's angle off the optical axis (within 3 %)."""
-    from slsim.physics import radiometry as rad
-    from slsim.render.response import laser_srf
-    from slsim.render.builder import beam_powers_w
-
+def test_dot_energy_equals_the_power_the_pupil_collects(night_dots):
+    """Sum over each dot of the shipped bumper (ICX267 QE, 660 nm Gaussian
+    filter, multi-coated lens, 8 % gravel, 1 nm line) against
+    P_k rho/pi cos(e) A_p cos(phi) / r^2 int(g QE F L lambda/hc), the
+    geometry from the grating equation. Tolerance 0.3 % per dot: the
+    Gaussian edge at 256 low-discrepancy spp spreads the sums by 0.06 %
+    rms (5 sigma), the 12 px window holds the spot (w ~ 1.3 px) whole, and
+    the albedo is flat (no spectral noise). Measured: within 0.12 %."""
     scene, rs, passes = night_dots
     proj = scene.projectors[0]
-    powers = beam_powers_w(proj)
+    powers = _beam_powers(proj)
     dots = passes.dots["laser_laser"]
-    wl, srf = laser_srf(scene, proj)
-    rho = 0.08
-    a_a = rad.aperture_area_m2(scene.camera.lens.focal_length_mm * 1e-3, scene.camera.lens.f_number)
+    hits = _beam_hits(scene, proj)
+    line = _line_response(scene, proj)
+    rho = float(_curve(scene.terrain.surface.albedo, proj.wavelength_nm))
     for k, tile, _, _ in _dot_tiles(rs, passes):
-        p = dots.hit_m[k]
-        to_cam = rs.pose.camera_position_m - p
-        r = np.linalg.norm(to_cam)
-        cos_e = to_cam[2] / r
-        cos_phi = -to_cam @ rs.pose.camera_to_rover[:, 2] / r
-        expected = powers[k] * rho / math.pi * a_a * cos_e * cos_phi / r**2 * rad.integrate(srf, wl)
-        assert tile.sum() == pytest.approx(expected, rel=0.03)
+        j, _ = _match(dots.hit_m[k:k + 1], hits)
+        expected = _collected_rate(scene, hits[j[0]], powers[k], rho, line)
+        assert tile.sum() == pytest.approx(expected, rel=3e-3)
 
 
 def test_same_seed_same_bytes_and_noise_below_shot_noise(night_dots):
@@ -196,43 +333,42 @@ def test_same_seed_same_bytes_and_noise_below_shot_noise(night_dots):
     assert np.all(std[core] < 0.3 * shot)
 
 
-def test_cast_shadow_falls_where_geometry_says():
+def test_cast_shadow_falls_where_geometry_says(scene_kit, renderer):
     """A rock under a 15 deg Sun: ground pixels inside the projected shadow
-    polygon are dark, those outside are lit (direct light only)."""
+    polygon are dark, those outside are lit to the Planck reference
+    (direct light only)."""
     from matplotlib.path import Path as Polygon
     from scipy.spatial import ConvexHull
 
-    _variant_ok()
     from slsim.world import build_world
 
-    scene = _small(_scene("lunar_polar_day", **{
+    scene = scene_kit.small(scene_kit.variant("lunar_polar_day", **{
         "environment.sun.elevation_deg": 15.0, "environment.sun.azimuth_deg": 120.0,
         "terrain.surface.material": "lambertian",
         "world.rocks": [{"rock_class": "ejecta_block", "position_m": [0.0, 0.55], "size_m": 0.25,
-                         "albedo": 0.3, "yaw_deg": 30, "burial": 0.0}]}), 96, 72, focal_mm=3.5 * 96 / 1292)
+                         "albedo": 0.3, "yaw_deg": 30, "burial": 0.0}]}), 96, 72)
     world = build_world(scene)
     from slsim.render.scene import RenderScene
 
     rs = RenderScene(scene, world)
-    img = rs.render_group("sun", spp=4, seed=0)
+    img = rs.render_group("sun", spp=16, seed=0)
     rock = next(b.mesh for b in world.bodies if b.name.startswith("rock"))
-    sun = np.array([math.cos(math.radians(15)) * math.sin(math.radians(120)),
-                    math.cos(math.radians(15)) * math.cos(math.radians(120)), math.sin(math.radians(15))])
+    sun = _direction(15.0, 120.0)
     v = np.asarray(rock.vertices)
     shadow_pts = v[:, :2] - (v[:, 2:3] / sun[2]) * sun[:2]  # along -sun onto z = 0
     pts2 = np.vstack([shadow_pts, v[:, :2]])
     shadow = Polygon(pts2[ConvexHull(pts2).vertices])
     # Ground point of every pixel centre, and whether the ray sees the rock first.
+    d, _ = _pixel_rays(scene, 1)
+    d = d.reshape(-1, 3)
+    o, axes = _camera_pose(scene)
+    ground = o + (-o[2] / d[:, 2])[:, None] * d
     s, f = scene.camera.sensor, scene.camera.lens.focal_length_mm * 1e-3
     vv, uu = np.mgrid[0:s.height_px, 0:s.width_px] + 0.5
-    d = np.stack([(uu - s.width_px / 2) * s.pixel_pitch_x_um * 1e-6 / f,
-                  (vv - s.height_px / 2) * s.pixel_pitch_y_um * 1e-6 / f, np.ones_like(uu)], -1).reshape(-1, 3)
-    d = d @ rs.pose.camera_to_rover.T
-    o = rs.pose.camera_position_m
-    t = -o[2] / d[:, 2]
-    ground = o + t[:, None] * d
     # The (convex) rock's silhouette: hull of its projected vertices.
-    uv_rock = rs.camera.project((v - o) @ rs.pose.camera_to_rover)
+    p = (v - o) @ axes
+    uv_rock = np.column_stack([f * p[:, 0] / p[:, 2] / (s.pixel_pitch_x_um * 1e-6) + s.width_px / 2,
+                               f * p[:, 1] / p[:, 2] / (s.pixel_pitch_y_um * 1e-6) + s.height_px / 2])
     silhouette = Polygon(uv_rock[ConvexHull(uv_rock).vertices])
     pix = np.column_stack([uu.ravel(), vv.ravel()])
     on_rock = silhouette.contains_points(pix, radius=-3.0) | silhouette.contains_points(pix, radius=3.0)
@@ -241,61 +377,59 @@ def test_cast_shadow_falls_where_geometry_says():
     inside = shadow.contains_points(ground[:, :2])
     near_edge = (shadow.contains_points(ground[:, :2], radius=margin)
                  != shadow.contains_points(ground[:, :2], radius=-margin))
-    ratio = (img / _analytic_sun(scene, rs)).ravel()
+    ratio = (img / _expected_sun(scene)).ravel()
     dark = inside & ~on_rock & ~near_edge
     lit = ~inside & ~on_rock & ~near_edge
     assert dark.sum() > 50 and lit.sum() > 500
-    assert np.mean(ratio[dark] < 0.01) > 0.99
-    assert np.mean(np.abs(ratio[lit] - 1) < 0.02) > 0.99
+    assert np.all(ratio[dark] < 0.01)  # measured: exactly 0
+    # Lit ground: the lunar-soil albedo is red-sloped, so 16 spp leave 0.3 %
+    # of spectral noise per pixel; 1.5 % is 5 sigma over ~6500 pixels.
+    assert np.all(np.abs(ratio[lit] - 1) < 0.015)
 
 
-def test_pixl_grid_centroids_and_energy_on_the_calibration_plane():
+def test_pixl_grid_centroids_and_energy_on_the_calibration_plane(scene_kit, renderer):
     """15 spots on PIXL's flat 0.25-albedo plane (non-square 8.6 x 8.3 um
-    pixels, toed-in lasers): centroids within 0.3 px of the ray cast, each
-    spot's sum within 3 % of P_k rho/pi A_a cos(e) cos(phi) / r^2 int(SRF g)."""
-    _variant_ok()
-    from slsim.physics import radiometry as rad
+    pixels, toed-in lasers): hits where the grating equation and toe-in
+    put them (1 um), centroids within 0.3 px of the ray cast, each spot's
+    sum within 0.3 % of P_k rho/pi cos(e) A_p cos(phi) / r^2 int(g QE F L
+    lambda/hc) (the 48 px window holds the 13 px spot radius to 2e-4 along
+    y; 256 spp over ~500 spot pixels, flat albedo). Measured: -0.02 % to
+    -0.11 %."""
     from slsim.render.passes import render_passes
-    from slsim.render.response import laser_srf
-    from slsim.render.builder import beam_powers_w
 
-    scene = _scene("pixl_dense", **{"world.target": {"kind": "plane"}})
-    rs = _build(scene)
+    scene = scene_kit.variant("pixl_dense", **{"world.target": {"kind": "plane"}})
+    rs = scene_kit.build(scene)
     passes = render_passes(rs, seed=5)
     dots = passes.dots["laser_dense"]
     assert dots.visible.sum() == 15
     proj = scene.projectors[0]
-    powers = beam_powers_w(proj)
-    wl, srf = laser_srf(scene, proj)
-    a_a = rad.aperture_area_m2(12e-3, 16)
+    powers = _beam_powers(proj)
+    hits = _beam_hits(scene, proj)
+    j, dist = _match(dots.hit_m, hits)
+    assert dist.max() < 1e-6 and len(set(j)) == 15
+    line = _line_response(scene, proj)
+    rho = float(_curve(scene.terrain.surface.albedo, proj.wavelength_nm))
     w = rs.window
     yy, xx = np.mgrid[0:w, 0:w] + 0.5
-    n = scene.terrain.normal
     for k, tile, x0, y0 in _dot_tiles(rs, passes, "laser_dense"):
         cu, cv = (tile * xx).sum() / tile.sum() + x0, (tile * yy).sum() / tile.sum() + y0
         assert math.hypot(cu - dots.pixel_uv[k, 0], cv - dots.pixel_uv[k, 1]) < 0.3
-        to_cam = rs.pose.camera_position_m - dots.hit_m[k]
-        r = np.linalg.norm(to_cam)
-        cos_e, cos_phi = to_cam @ n / r, -to_cam @ rs.pose.camera_to_rover[:, 2] / r
-        expected = powers[k] * 0.25 / math.pi * a_a * cos_e * cos_phi / r**2 * rad.integrate(srf, wl)
-        assert tile.sum() == pytest.approx(expected, rel=0.03)
+        expected = _collected_rate(scene, hits[j[k]], powers[k], rho, line)
+        assert tile.sum() == pytest.approx(expected, rel=3e-3)
 
 
-def test_distortion_round_trip_and_dots_follow_it():
+def test_distortion_round_trip_and_dots_follow_it(scene_kit, renderer):
     """Brown-Conrady: undistort(distort(x)) = x; a distorted laser pass puts
     each dot's centroid where the distorted ray-cast position says."""
     from slsim.physics.optics import CameraModel
+    from slsim.render.passes import render_passes
 
-    _variant_ok()
-    scene = _scene("bumper_night_1p2m", **{"render.distortion": {"k1": -0.25, "k2": 0.05, "p1": 1e-3,
-                                                                 "p2": -5e-4}})
+    scene = scene_kit.variant("bumper_night_1p2m", **{"render.distortion": {"k1": -0.25, "k2": 0.05, "p1": 1e-3,
+                                                                            "p2": -5e-4}})
     uv = np.array([[10.0, 20.0], [646.0, 482.0], [1200.0, 900.0]])
     camera = CameraModel.from_scene(scene)
     np.testing.assert_allclose(camera.undistort(camera.distort(uv)), uv, atol=1e-4)
-    from slsim.render.passes import render_passes
-
-    rs = _build(scene)
-    passes = render_passes(rs, seed=1)
+    passes = render_passes(scene_kit.build(scene), seed=1)
     dots = passes.dots["laser_laser"]
     img = passes.images["laser_laser"]
     for k in np.flatnonzero(dots.visible):
@@ -307,33 +441,35 @@ def test_distortion_round_trip_and_dots_follow_it():
         assert math.hypot(cu - u, cv - v) < 0.3
 
 
-def test_thin_lens_in_focus_matches_pinhole_dot_energy():
-    _variant_ok()
+def test_thin_lens_in_focus_matches_pinhole_dot_energy(scene_kit, renderer):
+    """F/5.6 at the slant range: the aperture changes where light lands by a
+    fraction of a pixel, not how much arrives (1 %: 64 spp over the
+    full-frame laser pass of each)."""
     from slsim.render.passes import render_passes
 
     # Thin-lens laser passes render full frames: keep the image small.
-    small = {"camera.sensor.width_px": 323, "camera.sensor.height_px": 241,
-             "camera.lens.focal_length_mm": 3.5 / 4, "render.laser_spp": 64}
-    pin = render_passes(_build(_scene("bumper_night_1p2m", **small, **{"render.laser_full_frame": True})), seed=2)
-    thin = render_passes(_build(_scene("bumper_night_1p2m", **small, **{"render.thin_lens": True})), seed=2)
+    def small(**extra):
+        return scene_kit.small(scene_kit.variant("bumper_night_1p2m", **{"render.laser_spp": 64}, **extra),
+                               323, 241)
+
+    pin = render_passes(scene_kit.build(small(**{"render.laser_full_frame": True})), seed=2)
+    thin = render_passes(scene_kit.build(small(**{"render.thin_lens": True})), seed=2)
     a, b = pin.images["laser_laser"], thin.images["laser_laser"]
-    # F/5.6 at 3.5 mm focused at the slant range: the aperture changes where
-    # light lands by a fraction of a pixel, not how much arrives.
     assert b.sum() == pytest.approx(a.sum(), rel=0.01)
 
 
-def test_noise_bar_by_day_on_gravel_under_a_low_sun():
+@pytest.mark.slow
+def test_noise_bar_by_day_on_gravel_under_a_low_sun(scene_kit, renderer):
     """lunar_polar_day as shipped (gravel, rocks, 4 deg Sun): across 6
     seeds, the MC noise of sun + laser at dot-core pixels stays below 0.3 x
     the shot noise of the exposure that fills the brightest dot pixel
     (sun_spp 1 over the frame, 256 spp in the dot windows)."""
-    _variant_ok()
     from scipy import ndimage
 
     from slsim.render.passes import render_passes
 
-    scene = load_scene(SCENES / "lunar_polar_day.yaml")
-    rs = _build(scene)
+    scene = scene_kit.load("lunar_polar_day")
+    rs = scene_kit.build(scene)
     runs = [render_passes(rs, seed=s) for s in range(6)]
     total = np.stack([sum(p.images.values()) for p in runs])
     laser = np.stack([p.images["laser_laser"] for p in runs]).mean(0)
@@ -348,49 +484,77 @@ def test_noise_bar_by_day_on_gravel_under_a_low_sun():
     assert n >= 9 and np.all(std[core] < 0.3 * shot)
 
 
-def _srf_integral(scene, spectrum_nm_values):
-    from slsim.physics import radiometry as rad
-    from slsim.render.response import BROADBAND_NM, broadband_srf
+# --------------------------------------------------------------------------- LEDs and sky
+def test_led_pass_follows_the_point_source_law_per_pixel(scene_kit, renderer):
+    """PIXL LED bank (40 x 1.8 mW/sr, 120 deg, 20 mm short of the target on
+    the camera axis) on the flat 0.25-albedo target tilted 37 deg: every
+    pixel against E = N I0 cos^m(theta) cos(i) / d^2, m = ln(1/2) /
+    ln(cos 60 deg) = 1 (half intensity at half the beam angle), at each
+    pixel's own target point, times rho/pi, the etendue, cos^4 and the
+    response to CIE LED-B3 (from colour-science, normalised).
 
-    wl, srf = broadband_srf(scene, spectrum_nm_values)
-    return rad.integrate(srf, wl)
+    A delta light on a flat-albedo plane: the only noise is the light's
+    variation within a pixel (up to ~5 %: the bank is 20 mm from 0.45 mm
+    footprints), sampled at 256 independent spp: 0.08 % per pixel. So
+    0.6 % per pixel (7 sigma over 3072 pixels) and the image mean within
+    0.05 %. Measured: max 0.39 %, mean -1.4e-4."""
+    import colour
 
-
-def test_led_pass_on_axis_matches_inverse_square_law():
-    """PIXL LED bank (40 x 1.8 mW/sr, 20 mm): the centre pixel of a flat
-    0.25-albedo target sees E = N I cos(i) / d^2 (i = 37 deg, the target's
-    tilt from the bank's axis), times rho/pi, etendue and the LED SRF."""
-    _variant_ok()
-    from slsim.physics import radiometry as rad
-    from slsim.render.response import BROADBAND_NM
-    from slsim.spectral import load_curve
-
-    scene = _small(_scene("pixl_dense", **{"world.target": {"kind": "plane"}, "leds.enabled": True}), 64, 48,
-                   focal_mm=12.0 * 64 / 752)
-    rs = _build(scene)
-    img = rs.render_group("leds", spp=64, seed=0)
+    scene = scene_kit.small(scene_kit.variant("pixl_dense", **{"world.target": {"kind": "plane"},
+                                                               "leds.enabled": True}), 64, 48)
+    rs = scene_kit.build(scene)
+    img = rs.render_group("leds", spp=256, seed=0)
     leds = scene.leds
-    rel = load_curve(leds.spectrum)(BROADBAND_NM)
-    cos_i = math.cos(math.radians(scene.terrain.slope_deg))
-    e = leds.count * leds.radiant_intensity_w_per_sr * cos_i / leds.distance_m**2
-    expected = rs.etendue * 0.25 / math.pi * e * _srf_integral(scene, rel / rad.integrate(rel, BROADBAND_NM))
-    centre = img[23:25, 31:33].mean()
-    assert centre == pytest.approx(expected, rel=0.03)
+    assert (leds.count, leds.radiant_intensity_w_per_sr, leds.beam_angle_deg) == (40, 1.8e-3, 120)
+    sub = 4
+    d, cos4 = _pixel_rays(scene, sub)
+    cam, axes = _camera_pose(scene)
+    n = _ground_normal(scene)
+    p0 = cam + scene.rig.slant_range_m * axes[:, 2]
+    hit = cam + (((p0 - cam) @ n) / (d @ n))[..., None] * d
+    led = p0 - leds.distance_m * axes[:, 2]
+    to_led = led - hit
+    dist = np.linalg.norm(to_led, axis=-1)
+    cos_theta = -(to_led @ axes[:, 2]) / dist
+    cos_i = (to_led @ n) / dist
+    m = math.log(0.5) / math.log(math.cos(math.radians(60.0)))
+    irradiance = 40 * 1.8e-3 * cos_theta**m * cos_i / dist**2
+    sd = colour.SDS_ILLUMINANTS["LED-B3"]
+    shape = np.interp(GRID_NM, sd.wavelengths, sd.values, left=0.0, right=0.0)
+    response = np.trapezoid(shape * _electrons_per_joule(scene, GRID_NM), GRID_NM) / np.trapezoid(shape, GRID_NM)
+    rho = float(_curve(scene.terrain.surface.albedo, 550.0))
+    expected = rho / math.pi * response * _etendue(scene) * _pixel_mean(irradiance * cos4, scene, sub)
+    assert expected.min() < 0.1 * expected.max()  # the falloff over the field is tested
+    ratio = img / expected
+    assert np.max(np.abs(ratio - 1)) < 6e-3
+    assert ratio.mean() == pytest.approx(1.0, abs=5e-4)
 
 
-def test_sky_pass_on_flat_ground_is_the_diffuse_irradiance():
+def test_sky_pass_on_flat_ground_is_the_diffuse_irradiance(scene_kit, renderer):
     """An isotropic sky of radiance E_dh / pi lights flat Lambertian ground
-    with E_dh: every pixel sees rho E_dh / pi (x etendue, SRF, cos^4)."""
-    _variant_ok()
-    from slsim.design import sources
-    from slsim.physics.optics import CameraModel
-    from slsim.physics.response import camera_response
-    from slsim.physics.sunlight import solar_spectra, sun_direction
-    from slsim.render.response import BROADBAND_NM
+    with E_dh: every pixel sees rho E_dh / pi (x etendue, response, cos^4),
+    E_dh straight from pvlib's SPECTRL2 for the scene's Sun and atmosphere.
 
-    scene = _small(_scene("bumper_day_1p2m"), 48, 36)
-    rs = _build(scene)
+    The sky is sampled by direction: ~8 % noise per pixel at 256 spp, so
+    the image mean of rendered / expected is held to 5 standard errors of
+    that mean (about 1 %)."""
+    import pvlib
+
+    scene = scene_kit.small(scene_kit.variant("bumper_day_1p2m"), 48, 36)
+    rs = scene_kit.build(scene)
     img = rs.render_group("sky", spp=256, seed=0)
-    e_dh = solar_spectra(scene).diffuse_horizontal(BROADBAND_NM)
-    expected = rs.etendue * 0.08 / math.pi * _srf_integral(scene, e_dh) * rs.falloff
-    assert np.median(img / expected) == pytest.approx(1.0, rel=0.02)
+    sun, atm = scene.environment.sun, scene.environment.sun.atmosphere
+    zenith = 90.0 - sun.elevation_deg
+    out = pvlib.spectrum.spectrl2(
+        apparent_zenith=zenith, aoi=zenith, surface_tilt=0.0, ground_albedo=atm.ground_albedo,
+        surface_pressure=atm.surface_pressure_pa, relative_airmass=pvlib.atmosphere.get_relative_airmass(zenith),
+        precipitable_water=atm.precipitable_water_cm, ozone=atm.ozone_atm_cm,
+        aerosol_turbidity_500nm=atm.aerosol_turbidity_500nm, dayofyear=atm.day_of_year)
+    e_dh = np.interp(GRID_NM, np.asarray(out["wavelength"], float), np.ravel(out["dhi"]), left=0.0, right=0.0)
+    rho = _curve(scene.terrain.surface.albedo, GRID_NM)
+    radiance_e = np.trapezoid(rho * e_dh / math.pi * _electrons_per_joule(scene, GRID_NM), GRID_NM)
+    _, cos4 = _pixel_rays(scene, 4)
+    ratio = img / (radiance_e * _etendue(scene) * _pixel_mean(cos4, scene, 4))
+    stderr = ratio.std(ddof=1) / math.sqrt(ratio.size)
+    assert 0.03 < ratio.std() < 0.15  # the noise is what the tolerance assumes
+    assert ratio.mean() == pytest.approx(1.0, abs=5 * stderr)

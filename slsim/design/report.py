@@ -183,9 +183,9 @@ def design(scene: Scene, budget_report: Budget | None = None) -> Design:
     ground = geo.ground_distance_m(r, rig.pitch_deg)
     b = budget_report or budget(scene)
     rates = b.electron_rate_e_per_s
-    contrast = _finite(rad.contrast_ratio(rates["laser"], rates["sun"]))
+    contrast = _finite(float(rad.contrast_ratio(rates["laser"], rates["sun"])))
     threshold = hz.contrast_threshold if hz else None
-    contrast_ok = None if threshold is None else (contrast is None or contrast > threshold)
+    contrast_ok = None if threshold is None else bool(contrast is None or contrast > threshold)
     n_req_int = None if n_req is None else int(math.ceil(n_req - 1e-9))
     return Design(
         scene=scene.name, slant_range_m=r, ground_distance_m=ground, mount_height_m=rig.mount_height_m,
@@ -196,9 +196,9 @@ def design(scene: Scene, budget_report: Budget | None = None) -> Design:
         inter_beam_angle_deg=math.degrees(gamma), beams_available=proj.beam_count,
         swath_width_m=hz.swath_width_m if hz else None, beams_required=n_req_int,
         beams_ok=None if n_req_int is None else n_req_int <= proj.beam_count,
-        dot_spacing_px=spacing, dot_spacing_ok=None if dd is None else spacing > dd,
+        dot_spacing_px=spacing, dot_spacing_ok=None if dd is None else bool(spacing > dd),
         stop_distance_m=d_stop, eq6_look_ahead_m=geo.eq6_look_ahead_m(r, rig.pitch_deg),
-        stop_distance_ok=None if tr.speed_m_per_s == 0 else ground > d_stop,
+        stop_distance_ok=None if tr.speed_m_per_s == 0 else bool(ground > d_stop),
         laser_rate_e_per_s=rates["laser"], sun_rate_e_per_s=rates["sun"],
         contrast_ratio=contrast, contrast_threshold=threshold, contrast_ok=contrast_ok,
         thermal=thermal_terms(scene, proj),
