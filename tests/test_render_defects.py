@@ -217,8 +217,8 @@ def test_ambient_noise_does_not_change_at_the_dots(renderer, scene_kit):
     were 256 spp in a 1 spp frame: the typical noise 4-5x lower exactly at
     the dots. Statistic: the median absolute relative noise (robust to the
     heavy tails of pebble-shadow edges), dot pixels over the rest of the
-    band, within [0.5, 2] (~200 lit dot pixels; measured 1.2-1.4 over
-    three seed pairs, against 4.2-4.5 for unrefined pixels of the rows)."""
+    band, within [0.5, 2] (~90 lit dot pixels; measured 1.03-1.08 over
+    three seed pairs, against 4.2-4.4 for unrefined pixels of the rows)."""
     from slsim.render.passes import render_passes
 
     scene = scene_kit.load("lunar_polar_day")
@@ -230,10 +230,10 @@ def test_ambient_noise_does_not_change_at_the_dots(renderer, scene_kit):
     at_dots = np.zeros(noise.shape, bool)
     for k in np.flatnonzero(dots.visible):
         u, v = dots.pinhole_uv[k].astype(int)
-        at_dots[v - 3:v + 3, u - 3:u + 3] = True
+        at_dots[v - 2:v + 2, u - 2:u + 2] = True
     same_rows = np.zeros_like(at_dots)
     for x0, y0 in rs.layout.bands.origins:
-        same_rows[y0 + 3:y0 + rs.layout.bands.height - 3, x0:x0 + rs.layout.bands.width] = True
+        same_rows[y0:y0 + rs.layout.bands.height, x0:x0 + rs.layout.bands.width] = True
     lit = (a.images["sun"] > 0) & (b.images["sun"] > 0)
     mad = lambda m: float(np.median(np.abs(noise[m & lit])))  # noqa: E731
     ratio = mad(at_dots) / mad(same_rows & ~at_dots)

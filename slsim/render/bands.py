@@ -13,11 +13,11 @@ v = f_y d_y / d_z + c_y: **each beam's dot stays on one image row,
 whatever the terrain** ([SEED000] Sec IV relies on this), and slides along
 it from u(t -> inf) = f_x d_x / d_z + c_x towards the projector's side as
 the range shrinks. So the band of beam k is the ``window_px`` rows around
-row v_k, over the columns the dot reaches for ranges from
-:data:`BAND_NEAR_RANGE_FRACTION` of the slant range out to infinity (an
-obstacle that brings a dot closer than that leaves the refined band; its
-pixels are then sampled like the rest of the frame, still independently of
-where the dot is).
+row v_k, over the columns the dot reaches for ranges between
+:data:`BAND_RANGE_FRACTIONS` of the slant range (a dot brought closer by a
+taller obstacle, or sent further by a deeper pit, leaves the refined band;
+its pixels are then sampled like the rest of the frame -- still
+independently of where the dot is).
 """
 
 from __future__ import annotations
@@ -35,10 +35,11 @@ from slsim.rig import beam_directions_projector
 #: rows fill the image, like PIXL's, would make the "band" the frame).
 MAX_BAND_FRACTION = 0.25
 
-#: Nearest range, as a fraction of ``rig.slant_range_m``, whose dots the
-#: bands cover (half the slant range: obstacles up to about half the
-#: mount height).
-BAND_NEAR_RANGE_FRACTION = 0.5
+#: Ranges along the beam, as fractions of ``rig.slant_range_m``, whose dots
+#: the bands cover: 0.7 r holds a dot on an obstacle about 0.3 r cos(theta)
+#: high (0.32 m for the 1.2 m bumper: seed 000's rocks are 0.1-0.3 m);
+#: 3 r a dot in a pit or down a slope twice as far.
+BAND_RANGE_FRACTIONS = (0.7, 3.0)
 
 
 @dataclass(frozen=True)
@@ -51,29 +52,29 @@ class Bands:
     height: int
 
 
-def beam_rows_and_columns(scene: Scene, camera: CameraModel, near_range_m: float
+def beam_rows_and_columns(scene: Scene, camera: CameraModel, ranges_m: tuple[float, float]
                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Pinhole image row v_k of every beam's epipolar line, and the columns
-    its dot takes at infinite range and at ``near_range_m`` along the beam."""
-    rows, far, near = [], [], []
+    its dot takes at the two ranges ``ranges_m`` along the beam."""
+    rows, ends = [], ([], [])
     b = scene.rig.baseline_m
     for proj in scene.projectors:
         d = beam_directions_projector(proj)  # projector frame = camera orientation
         with np.errstate(divide="ignore", invalid="ignore"):
-            u_far, v = camera.pixels(d[:, 0] / d[:, 2], d[:, 1] / d[:, 2])
-            u_near, _ = camera.pixels((b + near_range_m * d[:, 0]) / (near_range_m * d[:, 2]), 0.0)
+            _, v = camera.pixels(0.0, d[:, 1] / d[:, 2])
+            for t, out in zip(ranges_m, ends):
+                out.append(camera.pixels((b + t * d[:, 0]) / (t * d[:, 2]), 0.0)[0])
         rows.append(v)
-        far.append(u_far)
-        near.append(u_near)
-    return np.concatenate(rows), np.concatenate(far), np.concatenate(near)
+    return np.concatenate(rows), np.concatenate(ends[0]), np.concatenate(ends[1])
 
 
 def ambient_bands(scene: Scene, camera: CameraModel, height_px: int) -> Bands:
     """Strips ``height_px`` rows high centred on every beam's row (rows that
     round to the same strip are rendered once), spanning the columns its dot
-    reaches between the near range and infinity, plus half a strip; none
-    when they would cover more than :data:`MAX_BAND_FRACTION` of the frame."""
-    rows, far, near = beam_rows_and_columns(scene, camera, BAND_NEAR_RANGE_FRACTION * scene.rig.slant_range_m)
+    reaches over :data:`BAND_RANGE_FRACTIONS`, plus half a strip; none when
+    they would cover more than :data:`MAX_BAND_FRACTION` of the frame."""
+    r = scene.rig.slant_range_m
+    rows, near, far = beam_rows_and_columns(scene, camera, tuple(f * r for f in BAND_RANGE_FRACTIONS))
     half = height_px // 2
     keep = np.isfinite(rows) & (rows > -half) & (rows < camera.height_px + half)
     if not keep.any():

@@ -109,6 +109,13 @@ def led_frame(scene: Scene, pose: RigPose) -> tuple[np.ndarray, np.ndarray]:
     return target - scene.leds.distance_m * axis, axis
 
 
+def band_rows(window_px: int) -> int:
+    """Height of the ambient bands: half a laser window (at least 4 rows) --
+    the dot's core and its first ring, where the noise bar applies; the
+    laser window itself is wider to hold the Gaussian tails."""
+    return max(4, window_px // 2)
+
+
 def led_exponent(beam_angle_deg: float) -> float:
     """m of I0 cos^m(theta) with half intensity at half the full beam angle:
     m = ln(1/2) / ln(cos(angle / 2)) (1 for 120 deg; 0, isotropic over the
@@ -146,7 +153,7 @@ class SceneDictBuilder:
         self.window = scene.render.window_px
         self.layout = Layout()
         if dot_windows:
-            self.layout.bands = ambient_bands(scene, camera, self.window)
+            self.layout.bands = ambient_bands(scene, camera, band_rows(self.window))
 
     def build(self, world: WorldModel, sun_direction: np.ndarray | None) -> tuple[dict, Layout]:
         scene, lay = self.scene, self.layout
