@@ -238,3 +238,34 @@ def test_ambient_noise_does_not_change_at_the_dots(renderer, scene_kit):
     mad = lambda m: float(np.median(np.abs(noise[m & lit])))  # noqa: E731
     ratio = mad(at_dots) / mad(same_rows & ~at_dots)
     assert 0.5 < ratio < 2.0
+
+
+def test_image_space_blur_under_strong_distortion(renderer, scene_kit):
+    """The image-space smear moves dot tiles by their pinhole positions, so it
+    must run on pinhole passes and be distorted after (it used to cut its
+    tiles at pinhole positions out of distorted passes, where the outer dots
+    sit ~8 px away: their light was cut off). Against 8 distorted sub-frames: centroids
+    within 0.3 px and energy within 2 % (the undistorted test's bar)."""
+    import math
+
+    from scipy import ndimage
+
+    from slsim.render.motion import render_subframes, smear_image_space, translated_pose
+    from slsim.render.passes import render_passes
+
+    scene = scene_kit.variant("bumper_night_1p2m", **{"terrain.slope_deg": 12.0, "terrain.slope_azimuth_deg": 180.0,
+                                                      "render.distortion": {"k1": -0.25, "k2": 0.05}})
+    rs = scene_kit.build(scene)
+    exposure, speed = 2.0, 0.10
+    start = rs.pose
+    sub = render_subframes(rs, exposure, speed, subframes=8, seed=1).images["laser_laser"]
+    rs.set_pose(translated_pose(start, exposure * speed / 2))
+    pinhole = render_passes(rs, seed=1, distort=False)
+    smeared = smear_image_space(rs, pinhole, exposure, speed).images["laser_laser"]
+    rs.set_pose(start)
+    labels, n = ndimage.label(ndimage.binary_dilation(sub > 1e-3 * sub.max(), iterations=2))
+    assert n == 11
+    for i in range(1, n + 1):
+        reg = labels == i
+        assert math.dist(ndimage.center_of_mass(sub * reg), ndimage.center_of_mass(smeared * reg)) < 0.3
+        assert (smeared * reg).sum() == pytest.approx((sub * reg).sum(), rel=0.02)
