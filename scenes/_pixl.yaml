@@ -100,7 +100,11 @@ world:
 
 render:
   quality: fast
-  sun_spp: 4
+  # The grids' epipolar rows fill the image, so ambient light is sampled
+  # uniformly (no refined bands): 16 spp keeps its MC noise at spot pixels
+  # below 0.3 x shot noise on the abraded basalt (0.25 at the worst facet
+  # pixel, median 0.001; 4 spp gave 0.75).
+  sun_spp: 16
   # 256: MC noise at spot cores below 0.3 x shot noise of a 1e5 e- well
   # (0.08 measured; 64 spp gave 0.36).
   laser_spp: 256
