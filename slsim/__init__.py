@@ -3,7 +3,12 @@
 The package follows one physical chain::
 
     scene YAML -> slsim.config -> slsim.design (closed-form seed equations)
-                               -> world -> render -> camera -> detectors -> score
+                               -> world -> render -> camera -> perception -> scoring
+
+``slsim.physics`` holds the physics several stages share (camera model,
+radiometry, sensor figures, sunlight), ``slsim.products`` the data
+contract between stages (pass names, dot truth, atomic output sets) and
+``slsim.pipeline`` the runs that chain them (render -> expose -> label).
 
 Importing :mod:`slsim` is cheap: no renderer, colour-science or pvlib is
 imported until a function that needs it runs.
