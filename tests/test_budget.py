@@ -3,8 +3,9 @@
 Two kinds of check, kept apart:
 
 * slsim's own numbers against independent arithmetic written out here
-  (constants typed in, Planck's law, the spectra read from
-  ``spectra/*.csv`` with numpy): these agree to 1e-4 and test the code;
+  and in ``reference.py`` (constants typed in, Planck's law, the spectra
+  read from ``spectra/*.csv`` with numpy): these agree to 1e-4 and test
+  the code;
 * slsim against the numbers seed 001 prints: the paper publishes its QE,
   filter and lens only as plots, which slsim models
   (``slsim/spectral/modelled.py``), so these tolerances say how far the
@@ -12,24 +13,29 @@ Two kinds of check, kept apart:
 """
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
+from reference import (
+    AU_M,
+    C_LIGHT_M_PER_S,
+    GRID_NM,
+    H_PLANCK_J_S,
+    MARS_A_AU,
+    MARS_E,
+    R_SUN_M,
+    STEFAN_BOLTZMANN_W_PER_M2_K4,
+    T_SUN_K,
+    curve,
+    electrons_per_joule,
+    pixel_etendue_m2_sr,
+    sun_irradiance_w_per_m2_nm,
+)
 
 from slsim.design import budget
 from slsim.design import noise
 from slsim.physics import radiometry as rad
 from slsim.physics.sensor import dark_current_e_per_s
-
-H_PLANCK_J_S = 6.62607015e-34  # exact (SI 2019)
-C_LIGHT_M_PER_S = 299792458.0  # exact
-K_BOLTZMANN_J_PER_K = 1.380649e-23  # exact
-STEFAN_BOLTZMANN = 5.670374419e-8  # W m^-2 K^-4, CODATA 2018 (exact from h, c, k)
-R_SUN_M, AU_M, T_SUN_K = 6.957e8, 1.495978707e11, 5772.0  # IAU 2015 B3 / IAU 2012 B2
-MARS_A_AU, MARS_E = 1.52371034, 0.0933941  # JPL approximate elements, J2000
-GRID_NM = np.arange(300.0, 1200.0 + 0.05, 0.1)
-
 
 @pytest.fixture(scope="module")
 def sparse_scene(scene_kit):
@@ -48,37 +54,6 @@ def dense(scene_kit):
 
 def _projector(b, name):
     return next(p for p in b.projectors if p.name == name)
-
-
-def _curve(ref, wavelength_nm):
-    """A scene spectrum: a number, or ``spectra/<name>.csv`` read here
-    (linear between rows, outside them as the header's extrapolation)."""
-    wl = np.asarray(wavelength_nm, float)
-    if isinstance(ref, (int, float)):
-        return np.full_like(wl, float(ref))
-    lines = (Path(__file__).resolve().parents[1] / "spectra" / f"{ref}.csv").read_text().splitlines()
-    extrapolation = next(x.split(":", 1)[1].strip() for x in lines if x.startswith("# extrapolation"))
-    table = np.array([[float(v) for v in x.split(",")] for x in lines if x[:1].isdigit()])
-    edge = (0.0, 0.0) if extrapolation == "zero" else (table[0, 1], table[-1, 1])
-    return np.interp(wl, table[:, 0], table[:, 1], left=edge[0], right=edge[1])
-
-
-def _electrons_per_joule(scene, wl):
-    cam = scene.camera
-    return (_curve(cam.sensor.quantum_efficiency, wl) * _curve(cam.filter, wl) * _curve(cam.lens.transmission, wl)
-            * wl * 1e-9 / (H_PLANCK_J_S * C_LIGHT_M_PER_S))
-
-
-def _blackbody_sun(wl, d_au):
-    lam = wl * 1e-9
-    b = 2 * H_PLANCK_J_S * C_LIGHT_M_PER_S**2 / lam**5 / np.expm1(
-        H_PLANCK_J_S * C_LIGHT_M_PER_S / (lam * K_BOLTZMANN_J_PER_K * T_SUN_K)) * 1e-9
-    return math.pi * b * (R_SUN_M / (d_au * AU_M)) ** 2
-
-
-def _etendue(scene):
-    s, n = scene.camera.sensor, scene.camera.lens.f_number
-    return s.pixel_pitch_x_um * s.pixel_pitch_y_um * 1e-12 * math.pi / (1 + 4 * n * n)
 
 
 # --------------------------------------------------------------------------- slsim against independent arithmetic
@@ -112,11 +87,11 @@ def test_budget_rates_match_independent_arithmetic(sparse_scene, sparse):
     r = np.linalg.norm(cam - hit)
     assert sparse.camera_range_m == pytest.approx(r, rel=1e-9)
     assert _projector(sparse, "sparse").incidence_deg == pytest.approx(0.0, abs=1e-6)
-    g, rho, wl = _etendue(scene), 0.25, GRID_NM
+    g, rho, wl = pixel_etendue_m2_sr(scene), 0.25, GRID_NM
     rates = sparse.electron_rate_e_per_s
 
-    sun = g * np.trapezoid(rho * _blackbody_sun(wl, MARS_A_AU * (1 + MARS_E**2 / 2)) / math.pi
-                           * _electrons_per_joule(scene, wl), wl)
+    sun = g * np.trapezoid(rho * sun_irradiance_w_per_m2_nm(wl, T_SUN_K, MARS_A_AU * (1 + MARS_E**2 / 2)) / math.pi
+                           * electrons_per_joule(scene, wl), wl)
     assert rates["sun"] == pytest.approx(sun, rel=2e-4)
 
     power, w = 0.050 * 0.3 * 0.5 / 35, 0.5e-3
@@ -126,13 +101,13 @@ def test_budget_rates_match_independent_arithmetic(sparse_scene, sparse):
     sigma = 3.0 / (2 * math.sqrt(2 * math.log(2)))
     lw = np.linspace(832.0 - 18, 832.0 + 18, 4001)
     line = np.exp(-0.5 * ((lw - 832.0) / sigma) ** 2) / (sigma * math.sqrt(2 * math.pi))
-    laser = g * e_pixel * rho / math.pi * np.trapezoid(line * _electrons_per_joule(scene, lw), lw)
+    laser = g * e_pixel * rho / math.pi * np.trapezoid(line * electrons_per_joule(scene, lw), lw)
     assert rates["laser"] == pytest.approx(laser, rel=1e-4)
 
     sd = colour.SDS_ILLUMINANTS["LED-B3"]
     shape = np.interp(wl, sd.wavelengths, sd.values, left=0.0, right=0.0)
     led = g * rho / math.pi * 40 * 1.8e-3 / 0.020**2 * (
-        np.trapezoid(shape * _electrons_per_joule(scene, wl), wl) / np.trapezoid(shape, wl))
+        np.trapezoid(shape * electrons_per_joule(scene, wl), wl) / np.trapezoid(shape, wl))
     assert rates["led"] == pytest.approx(led, rel=1e-4)
     assert rates["dark"] == pytest.approx(2.0, rel=1e-12)  # 2 e-/s at its 10 C reference
 
@@ -170,7 +145,8 @@ def test_sun_irradiance_at_mars_by_stefan_boltzmann(sparse):
     sb = sparse.sun_irradiance_stefan_boltzmann_w_per_m2
     for pos, d_au in (("mean", MARS_A_AU * (1 + MARS_E**2 / 2)), ("perihelion", MARS_A_AU * (1 - MARS_E)),
                       ("aphelion", MARS_A_AU * (1 + MARS_E))):
-        assert sb[pos] == pytest.approx(STEFAN_BOLTZMANN * T_SUN_K**4 * (R_SUN_M / (d_au * AU_M)) ** 2, rel=1e-9)
+        assert sb[pos] == pytest.approx(
+            STEFAN_BOLTZMANN_W_PER_M2_K4 * T_SUN_K**4 * (R_SUN_M / (d_au * AU_M)) ** 2, rel=1e-9)
     assert sparse.sun_irradiance_w_per_m2 == pytest.approx(sb["mean"], rel=1e-3)
     for pos, paper in (("mean", 583), ("perihelion", 717), ("aphelion", 493)):
         assert sb[pos] == pytest.approx(paper, rel=0.01)
@@ -291,9 +267,10 @@ def test_lunar_lambert_terrain_budget(scene_kit):
     ll = 1 - 0.019 * a + 2.42e-4 * a**2 - 1.46e-6 * a**3
     factor = (1 - ll) * mu0 + 2 * ll * mu0 / (mu0 + mu)
     wl = GRID_NM
-    sun_rate = _etendue(scene) * factor * np.trapezoid(
-        _curve("lunar_soil_67641", wl) * _blackbody_sun(wl, 1.0) / math.pi * _electrons_per_joule(scene, wl), wl)
+    sun_rate = pixel_etendue_m2_sr(scene) * factor * np.trapezoid(
+        curve("lunar_soil_67641", wl) * sun_irradiance_w_per_m2_nm(wl, T_SUN_K, 1.0) / math.pi
+        * electrons_per_joule(scene, wl), wl)
     assert day.electron_rate_e_per_s["sun"] == pytest.approx(sun_rate, rel=2e-4)
     assert day.sun_irradiance_stefan_boltzmann_w_per_m2["at_scene_distance"] == pytest.approx(
-        STEFAN_BOLTZMANN * T_SUN_K**4 * (R_SUN_M / AU_M) ** 2, rel=1e-9)
+        STEFAN_BOLTZMANN_W_PER_M2_K4 * T_SUN_K**4 * (R_SUN_M / AU_M) ** 2, rel=1e-9)
     assert day.sun_irradiance_stefan_boltzmann_w_per_m2["at_scene_distance"] == pytest.approx(1361, rel=0.002)

@@ -1,30 +1,35 @@
 """End-to-end radiometry against first principles.
 
-Each expected photo-electron rate is written out in this file from physics:
-constants typed in, Planck's law integrated here, the pixel etendue and
-cos^4 from the pixel's own geometry, the beams from the grating equation.
-The scenes are spectrally flat (QE, filter, lens and albedo given as
-numbers), so nothing of slsim's spectral machinery enters the expected
-values; slsim is used only to build and render. Nothing here imports
+Each expected photo-electron rate is written out from physics, in this file
+and the shared ``reference.py``: constants typed in, Planck's law integrated
+here, the pixel etendue and cos^4 from the pixel's own geometry, the beams
+from the grating equation. The scenes are spectrally flat (QE, filter,
+lens and albedo given as numbers), so nothing of slsim's spectral machinery
+enters the expected values; slsim is used only to build and render. Nothing
+here imports
 ``slsim.physics``, ``slsim.design``, ``slsim.render.response`` or
-``slsim.spectral``.
+``slsim.spectral`` (nor does ``reference.py``).
 """
 
 import math
 
 import numpy as np
 import pytest
+from reference import (
+    AU_M,
+    C_LIGHT_M_PER_S,
+    H_PLANCK_J_S,
+    R_SUN_M,
+    T_SUN_K,
+    beam_hits_m,
+    camera_pose,
+    pixel_etendue_m2_sr,
+    pixel_mean_cos4,
+    planck_w_per_m2_sr_nm,
+)
 from scipy.integrate import quad
 
 pytestmark = pytest.mark.render
-
-# --------------------------------------------------------------------------- constants (SI)
-H_PLANCK_J_S = 6.62607015e-34  # exact (SI 2019)
-C_LIGHT_M_PER_S = 299792458.0  # exact
-K_BOLTZMANN_J_PER_K = 1.380649e-23  # exact (SI 2019)
-R_SUN_M = 6.957e8  # IAU 2015 B3 nominal solar radius
-AU_M = 1.495978707e11  # IAU 2012 B2
-T_SUN_K = 5772.0  # IAU 2015 B3 nominal effective temperature
 
 # --------------------------------------------------------------------------- a spectrally flat camera
 QE, FILTER, LENS, ALBEDO = 0.6, 1.0, 0.9, 0.3
@@ -35,43 +40,6 @@ F_NUMBER = 2.8
 FLAT_CAMERA = {"camera.sensor.quantum_efficiency": QE, "camera.filter": FILTER,
                "camera.lens.transmission": LENS, "camera.lens.f_number": F_NUMBER,
                "terrain.surface.material": "lambertian", "terrain.surface.albedo": ALBEDO}
-
-
-def planck_w_per_m2_sr_nm(wavelength_nm: float, temperature_k: float) -> float:
-    """Planck's law, spectral radiance B(lambda, T) [W m^-2 sr^-1 nm^-1]."""
-    lam = wavelength_nm * 1e-9
-    x = H_PLANCK_J_S * C_LIGHT_M_PER_S / (lam * K_BOLTZMANN_J_PER_K * temperature_k)
-    return 2 * H_PLANCK_J_S * C_LIGHT_M_PER_S**2 / lam**5 / math.expm1(x) * 1e-9
-
-
-def pixel_etendue_m2_sr(scene) -> float:
-    """One pixel behind a circular pupil of f-number N: p_x p_y pi / (1 + 4 N^2)
-    (pi sin^2 of the cone's half-angle, sin = 1 / sqrt(1 + 4 N^2))."""
-    s, n = scene.camera.sensor, scene.camera.lens.f_number
-    return s.pixel_pitch_x_um * 1e-6 * s.pixel_pitch_y_um * 1e-6 * math.pi / (1 + 4 * n * n)
-
-
-def pixel_mean_cos4(scene, sub: int = 8) -> np.ndarray:
-    """cos^4 of the angle phi off the optical axis, averaged over each
-    pixel's area (sub x sub samples): tan^2 phi = (x^2 + y^2) / f^2 with
-    (x, y) the position on the sensor from its centre."""
-    s, f = scene.camera.sensor, scene.camera.lens.focal_length_mm * 1e-3
-    offsets = (np.arange(sub) + 0.5) / sub
-    u = (np.arange(s.width_px)[:, None] + offsets).ravel() - s.width_px / 2
-    v = (np.arange(s.height_px)[:, None] + offsets).ravel() - s.height_px / 2
-    x, y = np.meshgrid(u * s.pixel_pitch_x_um * 1e-6 / f, v * s.pixel_pitch_y_um * 1e-6 / f)
-    cos4 = 1.0 / (1.0 + x * x + y * y) ** 2
-    return cos4.reshape(s.height_px, sub, s.width_px, sub).mean(axis=(1, 3))
-
-
-def camera_pose(scene):
-    """Camera centre and axes (columns x right, y down, z optical axis) in
-    the rover frame (x right, y forward, z up) of a rig pitched theta from
-    the downward vertical, whose axis meets flat ground at the slant range."""
-    th, r = math.radians(scene.rig.pitch_deg), scene.rig.slant_range_m
-    z = np.array([0.0, math.sin(th), -math.cos(th)])
-    x = np.array([1.0, 0.0, 0.0])
-    return np.array([0.0, 0.0, r * math.cos(th)]), np.column_stack([x, np.cross(z, x), z])
 
 
 # --------------------------------------------------------------------------- the Sun
@@ -133,26 +101,13 @@ def night_dots(scene_kit, renderer):
     return scene, rs, render_passes(rs, seed=3)
 
 
-def _beam_hits(scene) -> np.ndarray:
-    """Where the 11 beams of the row meet flat ground (z = 0), from the
-    grating equation: order m leaves at direction cosine m sin(gamma) along
-    camera x (the period puts order 1 at gamma), from the projector, one
-    baseline along camera x from the camera."""
-    cam, axes = camera_pose(scene)
-    proj = scene.projectors[0]
-    s = np.arange(proj.beams.count) - (proj.beams.count - 1) / 2
-    s = s * math.sin(math.radians(proj.beams.inter_beam_angle_deg))
-    d = np.column_stack([s, np.zeros_like(s), np.sqrt(1 - s * s)]) @ axes.T
-    origin = cam + scene.rig.baseline_m * axes[:, 0]
-    return origin - (origin[2] / d[:, 2])[:, None] * d
-
-
 def test_dots_land_where_the_grating_equation_says(night_dots):
-    """The ray-cast truth against the beams written out above: hit points
-    to 1 um, pinhole pixel positions to 1e-3 px (float32 in the ray cast)."""
+    """The ray-cast truth against the beams of ``reference.beam_hits_m``:
+    hit points to 1 um, pinhole pixel positions to 1e-3 px (float32 in the
+    ray cast)."""
     scene, rs, passes = night_dots
     dots = passes.dots["laser_laser"]
-    hits = _beam_hits(scene)
+    hits = beam_hits_m(scene, scene.projectors[0])
     assert dots.visible.all()
     np.testing.assert_allclose(dots.hit_m, hits, atol=1e-6)
     cam, axes = camera_pose(scene)
@@ -195,7 +150,7 @@ def test_dot_sum_equals_the_power_the_pupil_collects(night_dots):
     e_per_j = QE * FILTER * LENS * 660e-9 / (H_PLANCK_J_S * C_LIGHT_M_PER_S)
     cam, axes = camera_pose(scene)
     ratios = []
-    for k, hit in enumerate(_beam_hits(scene)):
+    for k, hit in enumerate(beam_hits_m(scene, scene.projectors[0])):
         to_cam = cam - hit
         r = np.linalg.norm(to_cam)
         cos_e, cos_phi = to_cam[2] / r, -to_cam @ axes[:, 2] / r

@@ -1,7 +1,7 @@
 """Rendered passes against independent radiometry and ray-cast geometry.
 
-The expected rates are computed here, not by slsim's helpers: physical
-constants typed in, Planck's law, the scene's spectral curves read from
+The expected rates are computed here and in ``reference.py``, not by
+slsim's helpers: physical constants typed in, Planck's law, the scene's spectral curves read from
 ``spectra/*.csv`` with numpy (slsim's data, not its code), the SPECTRL2
 sky straight from pvlib and the LED spectrum straight from colour-science,
 the camera and the beams from the rig's definition (frames as documented
@@ -14,108 +14,41 @@ import math
 
 import numpy as np
 import pytest
+from reference import (
+    GRID_NM,
+    MARS_A_AU,
+    MARS_E,
+    beam_hits_m,
+    camera_pose,
+    curve,
+    direction,
+    electrons_per_joule,
+    ground_normal,
+    pixel_etendue_m2_sr,
+    pixel_mean,
+    pixel_rays,
+    sun_irradiance_w_per_m2_nm,
+)
 
 pytestmark = pytest.mark.render
 
 # --------------------------------------------------------------------------- independent references
-H_PLANCK_J_S = 6.62607015e-34  # exact (SI 2019)
-C_LIGHT_M_PER_S = 299792458.0  # exact
-K_BOLTZMANN_J_PER_K = 1.380649e-23  # exact (SI 2019)
-R_SUN_M = 6.957e8  # IAU 2015 B3 nominal solar radius
-AU_M = 1.495978707e11  # IAU 2012 B2
-#: Mars orbit (JPL approximate Keplerian elements, J2000): the mean
-#: distance over the mean anomaly is a (1 + e^2 / 2).
-MARS_A_AU, MARS_E = 1.52371034, 0.0933941
-#: Spectral integration grid [nm]: 0.1 nm, fine against every curve's
-#: tabulation (0.5 nm at the finest) and the 1 nm laser line.
-GRID_NM = np.arange(300.0, 1200.0 + 0.05, 0.1)
-
-
-def _curve(ref, wavelength_nm):
-    """A scene spectrum: a number (flat) or ``spectra/<name>.csv`` read
-    here, linear between rows, outside them as its header's extrapolation."""
-    from pathlib import Path
-
-    wl = np.asarray(wavelength_nm, float)
-    if isinstance(ref, (int, float)):
-        return np.full_like(wl, float(ref))
-    lines = (Path(__file__).resolve().parents[1] / "spectra" / f"{ref}.csv").read_text().splitlines()
-    extrapolation = next(x.split(":", 1)[1].strip() for x in lines if x.startswith("# extrapolation"))
-    table = np.array([[float(v) for v in x.split(",")] for x in lines if x[:1].isdigit()])
-    edge = (0.0, 0.0) if extrapolation == "zero" else (table[0, 1], table[-1, 1])
-    return np.interp(wl, table[:, 0], table[:, 1], left=edge[0], right=edge[1])
-
-
-def _electrons_per_joule(scene, wavelength_nm):
-    """QE x filter x lens x lambda / (h c) [e- J^-1]."""
-    cam = scene.camera
-    wl = np.asarray(wavelength_nm, float)
-    return (_curve(cam.sensor.quantum_efficiency, wl) * _curve(cam.filter, wl) * _curve(cam.lens.transmission, wl)
-            * wl * 1e-9 / (H_PLANCK_J_S * C_LIGHT_M_PER_S))
-
-
+# The shared ones (constants, curves, Planck, etendue, camera pose, pixel
+# rays, beam hits) are in reference.py; those only this file needs follow.
 def _sun_irradiance(scene, wavelength_nm):
-    """pi B(lambda, T) (R_sun / D)^2 [W m^-2 nm^-1] of a blackbody Sun."""
+    """pi B(lambda, T) (R_sun / D)^2 [W m^-2 nm^-1] of the scene's blackbody
+    Sun at its distance, or its body's mean distance (Mars: a (1 + e^2 / 2))."""
     sun = scene.environment.sun
     assert sun.spectrum == "blackbody"
     d_au = sun.distance_au or {"moon": 1.0, "earth": 1.0,
                                "mars": MARS_A_AU * (1 + MARS_E**2 / 2)}[scene.environment.body]
-    lam = np.asarray(wavelength_nm, float) * 1e-9
-    b = 2 * H_PLANCK_J_S * C_LIGHT_M_PER_S**2 / lam**5 / np.expm1(
-        H_PLANCK_J_S * C_LIGHT_M_PER_S / (lam * K_BOLTZMANN_J_PER_K * sun.temperature_k)) * 1e-9
-    return math.pi * b * (R_SUN_M / (d_au * AU_M)) ** 2
-
-
-def _etendue(scene) -> float:
-    """Pixel behind a circular pupil: p_x p_y pi / (1 + 4 N^2) [m^2 sr]."""
-    s, n = scene.camera.sensor, scene.camera.lens.f_number
-    return s.pixel_pitch_x_um * s.pixel_pitch_y_um * 1e-12 * math.pi / (1 + 4 * n * n)
+    return sun_irradiance_w_per_m2_nm(wavelength_nm, sun.temperature_k, d_au)
 
 
 def _pupil_area_m2(scene) -> float:
     """The pupil area that etendue implies, G f^2 / (p_x p_y) = pi f^2 / (1 + 4 N^2)."""
     f, n = scene.camera.lens.focal_length_mm * 1e-3, scene.camera.lens.f_number
     return math.pi * f * f / (1 + 4 * n * n)
-
-
-def _direction(elevation_deg, azimuth_deg):
-    """Unit vector, elevation above the horizontal, azimuth from +y clockwise from above."""
-    el, az = math.radians(elevation_deg), math.radians(azimuth_deg)
-    return np.array([math.cos(el) * math.sin(az), math.cos(el) * math.cos(az), math.sin(el)])
-
-
-def _ground_normal(scene):
-    t = scene.terrain
-    return _direction(90.0 - t.slope_deg, t.slope_azimuth_deg)
-
-
-def _camera_pose(scene):
-    """Camera centre and axes (columns: x right, y down, z optical axis) in
-    the rover frame, for a rig pitched theta from the downward vertical
-    whose axis meets the ground at the slant range."""
-    assert scene.rig.yaw_deg == 0 and scene.rig.roll_deg == 0
-    th, r = math.radians(scene.rig.pitch_deg), scene.rig.slant_range_m
-    z = np.array([0.0, math.sin(th), -math.cos(th)])
-    x = np.array([1.0, 0.0, 0.0])
-    return np.array([0.0, 0.0, r * math.cos(th)]), np.column_stack([x, np.cross(z, x), z])
-
-
-def _pixel_rays(scene, sub: int):
-    """Unit rover-frame ray directions through sub x sub points of every
-    pixel, (H sub, W sub, 3), and the cos^4 of their angle off the axis."""
-    s, f = scene.camera.sensor, scene.camera.lens.focal_length_mm * 1e-3
-    offsets = (np.arange(sub) + 0.5) / sub
-    u = (np.arange(s.width_px)[:, None] + offsets).ravel() - s.width_px / 2
-    v = (np.arange(s.height_px)[:, None] + offsets).ravel() - s.height_px / 2
-    x, y = np.meshgrid(u * s.pixel_pitch_x_um * 1e-6 / f, v * s.pixel_pitch_y_um * 1e-6 / f)
-    _, axes = _camera_pose(scene)
-    d = np.stack([x, y, np.ones_like(x)], -1) @ axes.T
-    return d / np.linalg.norm(d, axis=-1, keepdims=True), 1.0 / (1.0 + x * x + y * y) ** 2
-
-
-def _pixel_mean(a, scene, sub: int):
-    s = scene.camera.sensor
-    return a.reshape(s.height_px, sub, s.width_px, sub).mean(axis=(1, 3))
 
 
 def _mcewen_lunar_lambert(cos_i, cos_e, phase_deg):
@@ -133,16 +66,16 @@ def _expected_sun(scene, material: str | None = None, sub: int = 4):
     response, times the etendue and cos^4, averaged over sub x sub points
     of each pixel (what a box-filtered pixel measures)."""
     material = material or scene.terrain.surface.material
-    d, cos4 = _pixel_rays(scene, sub)
-    n, s = _ground_normal(scene), _direction(scene.environment.sun.elevation_deg, scene.environment.sun.azimuth_deg)
+    d, cos4 = pixel_rays(scene, sub)
+    n, s = ground_normal(scene), direction(scene.environment.sun.elevation_deg, scene.environment.sun.azimuth_deg)
     assert np.all(d @ n < 0), "every pixel must see the ground plane"
     cos_i, cos_e = s @ n, -d @ n
     phase = np.degrees(np.arccos(np.clip(-d @ s, -1, 1)))
     factor = (np.full_like(cos_e, cos_i) if material == "lambertian" else _mcewen_lunar_lambert(cos_i, cos_e, phase))
     wl = GRID_NM
-    spectral = np.trapezoid(_curve(scene.terrain.surface.albedo, wl) * _sun_irradiance(scene, wl)
-                            * _electrons_per_joule(scene, wl), wl) / math.pi
-    return spectral * _etendue(scene) * _pixel_mean(factor * cos4, scene, sub)
+    spectral = np.trapezoid(curve(scene.terrain.surface.albedo, wl) * _sun_irradiance(scene, wl)
+                            * electrons_per_joule(scene, wl), wl) / math.pi
+    return spectral * pixel_etendue_m2_sr(scene) * pixel_mean(factor * cos4, scene, sub)
 
 
 def _line_response(scene, projector):
@@ -152,32 +85,7 @@ def _line_response(scene, projector):
     sigma = fwhm / (2 * math.sqrt(2 * math.log(2)))
     wl = np.linspace(c - 6 * fwhm, c + 6 * fwhm, 4001)
     g = np.exp(-0.5 * ((wl - c) / sigma) ** 2) / (sigma * math.sqrt(2 * math.pi))
-    return np.trapezoid(g * _electrons_per_joule(scene, wl), wl)
-
-
-def _beam_hits(scene, projector):
-    """Where each beam meets the ground plane, from the grating equation:
-    direction cosines (m_x sin gamma_x, m_y sin gamma_y) in the projector
-    frame (the periods put order 1 at the configured angles), the pattern
-    toed in about camera y towards the camera; the projector one baseline
-    along camera x. Rows of (N, 3), in no particular order."""
-    b = projector.beams
-    assert projector.toe_in_y_deg == 0
-    if b.layout == "row":
-        mx, my, gx, gy = np.arange(b.count) - (b.count - 1) / 2, np.zeros(b.count), b.inter_beam_angle_deg, 0.0
-    else:
-        my, mx = (m.ravel() for m in np.meshgrid(np.arange(b.rows) - (b.rows - 1) / 2,
-                                                 np.arange(b.columns) - (b.columns - 1) / 2, indexing="ij"))
-        gx, gy = b.pitch_x_deg, b.pitch_y_deg
-    u, v = mx * math.sin(math.radians(gx)), my * math.sin(math.radians(gy))
-    d = np.column_stack([u, v, np.sqrt(1 - u * u - v * v)])
-    t = math.radians(projector.toe_in_x_deg)
-    d = d @ np.array([[math.cos(t), 0, math.sin(t)], [0, 1, 0], [-math.sin(t), 0, math.cos(t)]])
-    cam, axes = _camera_pose(scene)
-    d = d @ axes.T
-    origin = cam + scene.rig.baseline_m * axes[:, 0]
-    n, p0 = _ground_normal(scene), cam + scene.rig.slant_range_m * axes[:, 2]
-    return origin + (((p0 - origin) @ n) / (d @ n))[:, None] * d
+    return np.trapezoid(g * electrons_per_joule(scene, wl), wl)
 
 
 def _collected_rate(scene, hit, power_w, albedo, line_response):
@@ -185,10 +93,10 @@ def _collected_rate(scene, hit, power_w, albedo, line_response):
     into the pupil's solid angle A_p cos(phi) / r^2 (see
     test_radiometry_reference.py for the derivation), times the line's
     electrons per joule."""
-    cam, axes = _camera_pose(scene)
+    cam, axes = camera_pose(scene)
     to_cam = cam - hit
     r = np.linalg.norm(to_cam)
-    cos_e, cos_phi = to_cam @ _ground_normal(scene) / r, -to_cam @ axes[:, 2] / r
+    cos_e, cos_phi = to_cam @ ground_normal(scene) / r, -to_cam @ axes[:, 2] / r
     return power_w * albedo * cos_e / math.pi * _pupil_area_m2(scene) * cos_phi / r**2 * line_response
 
 
@@ -281,7 +189,7 @@ def test_laser_pass_has_eleven_separate_dots_at_the_raycast_positions(night_dots
     dots = passes.dots["laser_laser"]
     assert dots.visible.sum() == 11
     # The ray cast lands where the grating equation says (1 um).
-    _, dist = _match(dots.hit_m, _beam_hits(scene, scene.projectors[0]))
+    _, dist = _match(dots.hit_m, beam_hits_m(scene, scene.projectors[0]))
     assert dist.max() < 1e-6
     # Separate: spacing well above the window and a dark gap between dots.
     assert np.min(np.diff(np.sort(dots.pixel_uv[:, 0]))) > 15
@@ -307,9 +215,9 @@ def test_dot_energy_equals_the_power_the_pupil_collects(night_dots):
     proj = scene.projectors[0]
     powers = _beam_powers(proj)
     dots = passes.dots["laser_laser"]
-    hits = _beam_hits(scene, proj)
+    hits = beam_hits_m(scene, proj)
     line = _line_response(scene, proj)
-    rho = float(_curve(scene.terrain.surface.albedo, proj.wavelength_nm))
+    rho = float(curve(scene.terrain.surface.albedo, proj.wavelength_nm))
     for k, tile, _, _ in _dot_tiles(rs, passes):
         j, _ = _match(dots.hit_m[k:k + 1], hits)
         expected = _collected_rate(scene, hits[j[0]], powers[k], rho, line)
@@ -353,15 +261,15 @@ def test_cast_shadow_falls_where_geometry_says(scene_kit, renderer):
     rs = RenderScene(scene, world)
     img = rs.render_group("sun", spp=16, seed=0)
     rock = next(b.mesh for b in world.bodies if b.name.startswith("rock"))
-    sun = _direction(15.0, 120.0)
+    sun = direction(15.0, 120.0)
     v = np.asarray(rock.vertices)
     shadow_pts = v[:, :2] - (v[:, 2:3] / sun[2]) * sun[:2]  # along -sun onto z = 0
     pts2 = np.vstack([shadow_pts, v[:, :2]])
     shadow = Polygon(pts2[ConvexHull(pts2).vertices])
     # Ground point of every pixel centre, and whether the ray sees the rock first.
-    d, _ = _pixel_rays(scene, 1)
+    d, _ = pixel_rays(scene, 1)
     d = d.reshape(-1, 3)
-    o, axes = _camera_pose(scene)
+    o, axes = camera_pose(scene)
     ground = o + (-o[2] / d[:, 2])[:, None] * d
     s, f = scene.camera.sensor, scene.camera.lens.focal_length_mm * 1e-3
     vv, uu = np.mgrid[0:s.height_px, 0:s.width_px] + 0.5
@@ -404,11 +312,11 @@ def test_pixl_grid_centroids_and_energy_on_the_calibration_plane(scene_kit, rend
     assert dots.visible.sum() == 15
     proj = scene.projectors[0]
     powers = _beam_powers(proj)
-    hits = _beam_hits(scene, proj)
+    hits = beam_hits_m(scene, proj)
     j, dist = _match(dots.hit_m, hits)
     assert dist.max() < 1e-6 and len(set(j)) == 15
     line = _line_response(scene, proj)
-    rho = float(_curve(scene.terrain.surface.albedo, proj.wavelength_nm))
+    rho = float(curve(scene.terrain.surface.albedo, proj.wavelength_nm))
     w = rs.window
     yy, xx = np.mgrid[0:w, 0:w] + 0.5
     for k, tile, x0, y0 in _dot_tiles(rs, passes, "laser_dense"):
@@ -507,9 +415,9 @@ def test_led_pass_follows_the_point_source_law_per_pixel(scene_kit, renderer):
     leds = scene.leds
     assert (leds.count, leds.radiant_intensity_w_per_sr, leds.beam_angle_deg) == (40, 1.8e-3, 120)
     sub = 4
-    d, cos4 = _pixel_rays(scene, sub)
-    cam, axes = _camera_pose(scene)
-    n = _ground_normal(scene)
+    d, cos4 = pixel_rays(scene, sub)
+    cam, axes = camera_pose(scene)
+    n = ground_normal(scene)
     p0 = cam + scene.rig.slant_range_m * axes[:, 2]
     hit = cam + (((p0 - cam) @ n) / (d @ n))[..., None] * d
     led = p0 - leds.distance_m * axes[:, 2]
@@ -521,9 +429,9 @@ def test_led_pass_follows_the_point_source_law_per_pixel(scene_kit, renderer):
     irradiance = 40 * 1.8e-3 * cos_theta**m * cos_i / dist**2
     sd = colour.SDS_ILLUMINANTS["LED-B3"]
     shape = np.interp(GRID_NM, sd.wavelengths, sd.values, left=0.0, right=0.0)
-    response = np.trapezoid(shape * _electrons_per_joule(scene, GRID_NM), GRID_NM) / np.trapezoid(shape, GRID_NM)
-    rho = float(_curve(scene.terrain.surface.albedo, 550.0))
-    expected = rho / math.pi * response * _etendue(scene) * _pixel_mean(irradiance * cos4, scene, sub)
+    response = np.trapezoid(shape * electrons_per_joule(scene, GRID_NM), GRID_NM) / np.trapezoid(shape, GRID_NM)
+    rho = float(curve(scene.terrain.surface.albedo, 550.0))
+    expected = rho / math.pi * response * pixel_etendue_m2_sr(scene) * pixel_mean(irradiance * cos4, scene, sub)
     assert expected.min() < 0.1 * expected.max()  # the falloff over the field is tested
     ratio = img / expected
     assert np.max(np.abs(ratio - 1)) < 6e-3
@@ -551,10 +459,10 @@ def test_sky_pass_on_flat_ground_is_the_diffuse_irradiance(scene_kit, renderer):
         precipitable_water=atm.precipitable_water_cm, ozone=atm.ozone_atm_cm,
         aerosol_turbidity_500nm=atm.aerosol_turbidity_500nm, dayofyear=atm.day_of_year)
     e_dh = np.interp(GRID_NM, np.asarray(out["wavelength"], float), np.ravel(out["dhi"]), left=0.0, right=0.0)
-    rho = _curve(scene.terrain.surface.albedo, GRID_NM)
-    radiance_e = np.trapezoid(rho * e_dh / math.pi * _electrons_per_joule(scene, GRID_NM), GRID_NM)
-    _, cos4 = _pixel_rays(scene, 4)
-    ratio = img / (radiance_e * _etendue(scene) * _pixel_mean(cos4, scene, 4))
+    rho = curve(scene.terrain.surface.albedo, GRID_NM)
+    radiance_e = np.trapezoid(rho * e_dh / math.pi * electrons_per_joule(scene, GRID_NM), GRID_NM)
+    _, cos4 = pixel_rays(scene, 4)
+    ratio = img / (radiance_e * pixel_etendue_m2_sr(scene) * pixel_mean(cos4, scene, 4))
     stderr = ratio.std(ddof=1) / math.sqrt(ratio.size)
     assert 0.03 < ratio.std() < 0.15  # the noise is what the tolerance assumes
     assert ratio.mean() == pytest.approx(1.0, abs=5 * stderr)
