@@ -134,7 +134,7 @@ def bloom_columns(charge_e: np.ndarray, full_well_e: float) -> tuple[np.ndarray,
     pixel that this pushes over the full well joins the run (runs that
     meet merge), until no pixel outside a run is over the full well. The limit
     of the spilling does not depend on the order in which pixels spill (it
-    is a divisible sandpile, Levine and Peres 2009), so growing the runs
+    is a divisible sandpile [LEVINE2009]), so growing the runs
     this way reaches it.
 
     Charge is conserved except what spills off the top or bottom of the
