@@ -31,8 +31,8 @@ def _new_poses(base):
     return next_pose
 
 
-def _bare_frame(mitsuba_scene, quality: str, spp: dict[str, int], etendue: float, window_px: int,
-                centres: np.ndarray, beam_states):
+def _bare_frame(mitsuba_scene, quality: str, max_depth: int, spp: dict[str, int], etendue: float,
+                window_px: int, centres: np.ndarray, beam_states):
     """A frame written directly against Mitsuba (see module doc)."""
     import mitsuba as mi
 
@@ -40,11 +40,14 @@ def _bare_frame(mitsuba_scene, quality: str, spp: dict[str, int], etendue: float
     sensors = {s.id(): s for s in mitsuba_scene.sensors()}
     emitters = {e.id(): e for e in mitsuba_scene.emitters()}
     groups = list(emitters)
-    kind = {"type": "path", "max_depth": 5} if quality == "full" else {"type": "direct", "emitter_samples": 1,
+    kind = {"type": "path", "max_depth": max_depth} if quality == "full" else {"type": "direct", "emitter_samples": 1,
                                                                         "bsdf_samples": 0}
     integrators = {hide: mi.load_dict(dict(kind, hide_emitters=hide)) for hide in (True, False)}
     to_world_keys = [k for k in params.keys() if k.startswith("sensor_") and k.endswith("to_world")]
     strength = {g: k for g in groups for k in (f"{g}.irradiance.value", f"{g}.radiance.value") if k in params}
+
+    frame_sensor = next(s for sid, s in sensors.items() if sid.endswith("_frame"))
+    cx, cy = (v / 2 for v in frame_sensor.film().size())  # the full frame's centre [px]
 
     def frame(to_world):
         for k in to_world_keys:
@@ -74,8 +77,8 @@ def _bare_frame(mitsuba_scene, quality: str, spp: dict[str, int], etendue: float
                 else:  # dot windows, moved by principal-point offsets
                     w = window_px
                     for k, (u, v) in enumerate(centres):
-                        params[f"{sid}.w{k}.principal_point_offset_x"] = (int(u) - w // 2 + w / 2 - 646) / w
-                        params[f"{sid}.w{k}.principal_point_offset_y"] = (int(v) - w // 2 + w / 2 - 482) / w
+                        params[f"{sid}.w{k}.principal_point_offset_x"] = (round(u) - cx) / w
+                        params[f"{sid}.w{k}.principal_point_offset_y"] = (round(v) - cy) / w
                     params.update()
                     imgs.append(np.array(mi.render(mitsuba_scene, sensor=sensor, integrator=integ,
                                                    spp=spp["laser"]))[..., 0] * etendue)
@@ -105,7 +108,7 @@ def _frame_case(name: str, scene_file: str, quality: str) -> Result:
     def beam_states():
         return {n: beam_state(p, current[0]) for n, p in rs.projectors.items()}
 
-    bare = _bare_frame(rs.scene, quality, {"frame": r.sun_spp if quality == "fast" else r.full_spp,
+    bare = _bare_frame(rs.scene, quality, r.max_depth, {"frame": r.sun_spp if quality == "fast" else r.full_spp,
                                            "window": r.window_spp, "laser": r.laser_spp},
                        np.float32(rs.etendue), r.window_px, centres, beam_states)
 

@@ -8,6 +8,7 @@ message naming the file, the field and the problem, and exits with code 2.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import sys
 from pathlib import Path
@@ -43,18 +44,42 @@ def _load(scene_path: Path):
 
     from slsim.config import ConfigError, ConfigWarning, load_scene
 
+    failure = None
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ConfigWarning)
         try:
             scene = load_scene(scene_path)
         except ConfigError as exc:
-            _fail(str(exc))
-    for w in caught:
+            failure = str(exc)
+    for w in caught:  # before the error: a wrong unit often explains it
         if issubclass(w.category, ConfigWarning):
             typer.echo(f"slsim: warning: {w.message}", err=True)
         else:
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    if failure is not None:
+        _fail(failure)
     return scene
+
+
+RUN_FAILED = 1
+
+
+@contextlib.contextmanager
+def _run_failures():
+    """A run that fails for a reason outside the input (a full disk, a
+    renderer that cannot start) ends in one ``slsim: error:`` line and exit
+    1, never a traceback; staged outputs are removed by their writers."""
+    from slsim.render.variant import RendererUnavailable
+
+    try:
+        yield
+    except OSError as exc:
+        where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+        typer.echo(f"slsim: error: {where}{exc.strerror or exc}", err=True)
+        raise typer.Exit(RUN_FAILED) from None
+    except RendererUnavailable as exc:
+        typer.echo(f"slsim: error: {exc}", err=True)
+        raise typer.Exit(RUN_FAILED) from None
 
 
 def _print_json(data: dict) -> None:
@@ -115,7 +140,8 @@ def budget(scene: Path = SceneArg, as_json: bool = JsonOpt,
     if plot is not None:
         from slsim.design.plots import plot_budget
 
-        plot_budget(cfg, plot)
+        with _run_failures():
+            plot_budget(cfg, plot)
         if not as_json:
             typer.echo(f"wrote {plot}")
 
@@ -127,7 +153,8 @@ def render(
                              "slsim output there is replaced whole).", show_default=False),
     spp: Optional[int] = typer.Option(None, "--spp", help="Samples per pixel for every pass "
                                       "(default: the scene's render section); a power of 4, as the dot "
-                                      "windows use a low-discrepancy sampler."),
+                                      "windows and ambient bands use a low-discrepancy sampler (they take "
+                                      "at least 4)."),
     seed: Optional[int] = typer.Option(None, "--seed", help="Random seed >= 0 (default: the scene's)."),
     quality: Optional[str] = typer.Option(None, "--quality", help="fast (direct light) or full (interreflections)."),
     expose_now: bool = typer.Option(False, "--expose", help="Also expose laser-on and laser-off frames "
@@ -157,10 +184,13 @@ def render(
     except (ValueError, OutputError) as exc:
         _fail(str(exc))
     cfg = _load(scene)
+    if motion_exposure_s and cfg.traverse.speed_m_per_s == 0:
+        typer.echo(f"slsim: warning: --motion-blur-s: {scene}: traverse.speed_m_per_s is 0, so nothing moves "
+                   f"during the exposure (no blur)", err=True)
     from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
-    with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(),
-                  transient=True) as bar:
+    with _run_failures(), Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(),
+                                   transient=True) as bar:
         task = bar.add_task("render", total=None)
         record = render_to_directory(cfg, out, request,
                                      progress=lambda name: bar.update(task, description=f"render: {name}"))
@@ -225,7 +255,7 @@ def expose(
     except (ProductError, PassError) as exc:
         _fail(f"{passes}: {exc}" if isinstance(exc, PassError) else str(exc))
     frame = pair.laser_off if reference else pair.laser_on
-    with committed_files(*targets) as temps:
+    with _run_failures(), committed_files(*targets) as temps:
         write_dn_frame(temps[0], frame.dn, cfg.camera.sensor.adc_bits, FRAME_FORMATS[out.suffix.lower()])
         if electrons is not None:
             write_electrons_exr(temps[1], frame.electrons)

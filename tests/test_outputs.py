@@ -237,3 +237,46 @@ def test_sigterm_leaves_nothing_half_written(renderer, scene_dir, tmp_path):
     assert proc.returncode == 130, err
     assert "interrupted" in err and "Traceback" not in err
     assert sorted(p.name for p in tmp_path.iterdir()) == []
+
+
+def test_a_set_put_aside_by_a_dead_run_is_put_back(tmp_path):
+    """A run killed between its two renames leaves the old set at
+    ``.set.old-<pid>`` and no ``set``: the next run restores it first."""
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    aside = tmp_path / f".set.old-{int(dead.stdout)}"
+    aside.mkdir()
+    (aside / "scene.json").write_text('{"old": true}')
+    with pytest.raises(RuntimeError):
+        with committed_directory(tmp_path / "set"):
+            raise RuntimeError("this run fails too")
+    assert (tmp_path / "set" / "scene.json").read_text() == '{"old": true}'
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["set"]
+
+
+def test_names_with_glob_characters_sweep_their_own_staging(tmp_path):
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    stale = tmp_path / f".out[1].staging-{int(dead.stdout)}"
+    stale.mkdir()
+    with committed_directory(tmp_path / "out[1]") as stage:
+        (stage / "scene.json").write_text("{}")
+    assert not stale.exists()
+
+
+def test_continuous_dn_are_clipped_to_codes_not_wrapped(tmp_path):
+    """With the ADC stage off the DN are continuous; a frame file holds the
+    nearest N-bit codes (they used to wrap: 300.7 -> 44, -3.2 -> 253)."""
+    from slsim.products.io import read_dn_frame, write_dn_frame
+
+    write_dn_frame(tmp_path / "f.png", np.array([[300.7, -3.2, 12.5, 12.4]]), 8)
+    np.testing.assert_array_equal(read_dn_frame(tmp_path / "f.png"), [[255, 0, 13, 12]])
+
+
+def test_wrong_unit_warnings_print_even_when_the_scene_fails(tmp_path, scene_dir):
+    path = tmp_path / "both.yaml"
+    path.write_text(f"extends: {scene_dir / 'lunar_polar_day.yaml'}\nrig: {{baseline_m: 26}}\n"
+                    "environment: {sun: {spectrum: spectrl2}}\n")
+    r = _entry_point("design", path)
+    assert r.returncode == 2
+    lines = r.stderr.splitlines()
+    assert lines[0].startswith("slsim: warning: ") and "rig.baseline_m" in lines[0]
+    assert lines[1].startswith("slsim: error: ") and "environment.sun.spectrum" in lines[1]

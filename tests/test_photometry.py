@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from slsim.photometry import (lambert_factor, lunar_lambert_factor, mcewen_limb_darkening,
+from slsim.physics.photometry import (lambert_factor, lunar_lambert_factor, mcewen_limb_darkening,
                               radiance_factor)
 
 

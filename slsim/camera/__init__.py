@@ -1,7 +1,7 @@
 """Detector chain: photo-electron rates [e-/s] -> the DN frames a camera gives.
 
 An ordered chain of named physical stages (after Pyxel), each switchable
-in the scene's ``camera.detector.stages`` and named as EMVA 1288 [EMVA1288] does
+in the scene's ``camera.detector.stages`` and named as EMVA 1288 does
 [EMVA1288]:
 
     exposure -> PRNU -> dark current (DSNU, hot pixels; doubling

@@ -142,16 +142,17 @@ class Sensor(Strict):
 
 
 class Stages(Strict):
-    """Switches of the detector chain's stages, in chain order."""
+    """Switches of the detector chain's stages, in chain order (hot pixels
+    are part of the dark current; blooming of the full well)."""
 
-    photon_shot_noise: Bool = True
-    dark_current: Bool = True
     prnu: Bool = True
+    dark_current: Bool = True
+    hot_pixels: Bool = True
+    photon_shot_noise: Bool = True
     full_well: Bool = True
     blooming: Bool = True
     read_noise: Bool = True
     adc: Bool = True
-    hot_pixels: Bool = True
 
 
 class AutoExposure(Strict):
@@ -555,7 +556,7 @@ class Render(Strict):
     sample); ``full`` adds interreflections (path tracing to
     ``max_depth``). Ambient passes (Sun, sky, LEDs) are rendered over the
     frame at ``sun_spp`` (``full_spp`` for ``full``) and refined at
-    ``window_spp`` in fixed bands ``window_px`` rows high around each beam's
+    ``window_spp`` in fixed bands half a window high around each beam's
     epipolar row (the rows every dot stays on, whatever the terrain), so dot
     pixels meet the noise bar while where the dots land never changes how
     an ambient pixel is sampled (no seam that gives the labels away); a grid

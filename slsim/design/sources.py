@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from slsim.config.models import Projector, Scene
-from slsim.photometry import radiance_factor
+from slsim.physics.photometry import radiance_factor
 from slsim.physics import radiometry as rad
 from slsim.physics.optics import CameraModel
 from slsim.physics.response import CameraResponse

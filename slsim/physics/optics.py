@@ -160,13 +160,23 @@ class CameraModel:
             x, y = x + (xd - fxv), y + (yd - fyv)
         return np.stack(self.pixels(x, y), axis=-1)
 
-    def distortion_jacobian(self, uv: np.ndarray, step_px: float = 1e-3) -> np.ndarray:
-        """|d(distorted) / d(pinhole)| at pinhole positions ``uv`` (..., 2):
-        the local areal magnification of the lens distortion (1 without)."""
+    def distortion_matrix(self, uv: np.ndarray, step_px: float = 1e-3) -> np.ndarray:
+        """d(distorted) / d(pinhole) at pinhole positions ``uv`` (..., 2), as
+        (..., 2, 2) matrices (central differences; identity without)."""
         uv = np.asarray(uv, float)
         if self.distortion is None:
-            return np.ones(uv.shape[:-1])
+            return np.broadcast_to(np.eye(2), uv.shape[:-1] + (2, 2)).copy()
         e = np.array([step_px, 0.0]), np.array([0.0, step_px])
         du = (self.distort(uv + e[0]) - self.distort(uv - e[0])) / (2 * step_px)
         dv = (self.distort(uv + e[1]) - self.distort(uv - e[1])) / (2 * step_px)
-        return np.abs(du[..., 0] * dv[..., 1] - du[..., 1] * dv[..., 0])
+        return np.stack([du, dv], axis=-1)
+
+    def distortion_jacobian(self, uv: np.ndarray) -> np.ndarray:
+        """|d(distorted) / d(pinhole)|: the local areal magnification of the
+        lens distortion (1 without)."""
+        return np.abs(np.linalg.det(self.distortion_matrix(uv)))
+
+    def distortion_stretch(self, uv: np.ndarray) -> np.ndarray:
+        """The largest linear magnification of the distortion (the largest
+        singular value of its Jacobian; 1 without)."""
+        return np.linalg.norm(self.distortion_matrix(uv), ord=2, axis=(-2, -1))

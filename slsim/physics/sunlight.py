@@ -18,7 +18,7 @@ import numpy as np
 from slsim.config.models import Scene, Sun
 from slsim.physics import radiometry as rad
 from slsim.spectral import Curve
-from slsim.spectral.registry import _make_sd
+from slsim.spectral.registry import make_sd
 from slsim.spectral.solar import sd_astm_g173, sd_sun_blackbody, spectrl2_irradiance, sun_distance_au
 
 #: Spectra computed for the Earth's surface under its atmosphere: refused
@@ -99,7 +99,7 @@ def solar_spectra(scene: Scene) -> SolarSpectra | None:
     meta = dict(glob.metadata, method=f"diffuse horizontal from G173 global (37 deg tilt) minus direct, "
                 f"isotropic sky, ground albedo {G173_GROUND_ALBEDO}")
     return SolarSpectra(direct, Curve("astm_g173 diffuse horizontal",
-                                      _make_sd(glob.wavelengths_nm, sky, "g173_dhi", "zero"), meta))
+                                      make_sd(glob.wavelengths_nm, sky, "g173_dhi", "zero"), meta))
 
 
 def total_irradiance_w_per_m2(curve: Curve) -> float:

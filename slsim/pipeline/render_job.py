@@ -9,7 +9,6 @@ killed run never leaves a ``scene.json`` beside another run's passes.
 from __future__ import annotations
 
 import math
-import platform
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -17,6 +16,7 @@ from slsim.config.models import Scene
 from slsim.products.atomic import check_output_dir, committed_directory
 from slsim.products.io import write_dn_frame, write_passes_exr, write_preview_png, write_scene_json
 from slsim.products.passes import EXR_UNITS, nominal_weights
+from slsim.render.variant import versions
 
 MOTION_METHODS = ("subframes", "image")
 QUALITIES = ("fast", "full")
@@ -56,17 +56,6 @@ def is_power_of_4(n: int) -> bool:
     return n > 0 and n & (n - 1) == 0 and (n.bit_length() - 1) % 2 == 0
 
 
-def versions() -> dict[str, str]:
-    import drjit
-    import mitsuba
-    import numpy
-
-    import slsim
-
-    return {"slsim": slsim.__version__, "mitsuba": mitsuba.__version__, "drjit": drjit.__version__,
-            "numpy": numpy.__version__, "python": platform.python_version()}
-
-
 def render_scene_passes(scene: Scene, request: RenderRequest, progress=None):
     """Build the world and the Mitsuba scene, and render every pass (with
     motion blur when asked); returns ``(RenderScene, Passes)``."""
@@ -85,6 +74,8 @@ def render_scene_passes(scene: Scene, request: RenderRequest, progress=None):
     if request.motion_exposure_s and speed > 0:
         from slsim.render.motion import render_subframes, smear_image_space, translated_pose
 
+        if progress:
+            progress(f"motion blur ({request.motion_method})")
         if request.motion_method == "subframes":
             return rs, render_subframes(rs, request.motion_exposure_s, speed, request.subframes, seed,
                                         request.quality, request.spp)

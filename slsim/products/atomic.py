@@ -13,6 +13,7 @@ created with the process umask, like any other file the user writes.
 from __future__ import annotations
 
 import contextlib
+import glob
 import os
 import shutil
 from pathlib import Path
@@ -46,12 +47,16 @@ def _stale(path: Path, tag: str) -> bool:
 
 
 def sweep_stale(target: Path) -> None:
-    """Remove what interrupted runs left beside ``target``."""
+    """Tidy what interrupted runs left beside ``target``: a set put aside by
+    a run that died between its two renames is put back (if ``target`` is
+    missing); other leftovers are removed."""
     parent = target.parent if str(target.parent) else Path(".")
     if not parent.is_dir():
         return
-    for p in parent.glob(f".{target.name}.*"):
-        if _stale(p, "staging") or _stale(p, "old") or _stale(p, "tmp"):
+    for p in sorted(parent.glob(f".{glob.escape(target.name)}.*")):
+        if _stale(p, "old") and not target.exists():
+            os.replace(p, target)
+        elif _stale(p, "staging") or _stale(p, "old") or _stale(p, "tmp"):
             shutil.rmtree(p, ignore_errors=True) if p.is_dir() else p.unlink(missing_ok=True)
 
 
@@ -132,14 +137,13 @@ def committed_directory(target: Path) -> Iterator[Path]:
     try:
         yield staging
         os.chmod(staging, _umask_mode(0o777))
-        old = None
-        if target.exists():
-            old = target.parent / f".{target.name}.old-{os.getpid()}"
-            os.replace(target, old)
+        old = target.parent / f".{target.name}.old-{os.getpid()}" if target.exists() else None
         try:
+            if old is not None:
+                os.replace(target, old)
             os.replace(staging, target)
         except BaseException:
-            if old is not None:
+            if old is not None and old.exists() and not target.exists():
                 os.replace(old, target)
             raise
         if old is not None:

@@ -152,13 +152,16 @@ def read_scene_json(path: Path) -> dict:
 
 def write_dn_frame(path: Path, dn: np.ndarray, bits: int, fmt: str | None = None) -> None:
     """DN frame as PNG or TIFF (``fmt``, else by suffix): 8-bit for ADCs of
-    up to 8 bits, else 16-bit (codes stored as they are, not rescaled)."""
+    up to 8 bits, else 16-bit (codes stored as they are, not rescaled).
+    Continuous DN (the ADC stage off) are rounded and clipped to the
+    N-bit range, as an image file can only hold codes."""
     from PIL import Image
 
     fmt = fmt or FRAME_FORMATS.get(Path(path).suffix.lower())
     if fmt is None:
         raise ValueError(f"{path}: frames are written as {', '.join(FRAME_FORMATS)}")
-    img = Image.fromarray(dn.astype(np.uint8), mode="L") if bits <= 8 else Image.fromarray(dn.astype(np.uint16))
+    codes = np.clip(np.floor(np.asarray(dn, np.float64) + 0.5), 0, 2**bits - 1)
+    img = Image.fromarray(codes.astype(np.uint8), mode="L") if bits <= 8 else Image.fromarray(codes.astype(np.uint16))
     img.save(path, format=fmt)
 
 

@@ -12,8 +12,8 @@ the camera frame its image is u = f_x (b + t d_x) / (t d_z) + c_x,
 v = f_y d_y / d_z + c_y: **each beam's dot stays on one image row,
 whatever the terrain** ([SEED000] Sec IV relies on this), and slides along
 it from u(t -> inf) = f_x d_x / d_z + c_x towards the projector's side as
-the range shrinks. So the band of beam k is the ``window_px`` rows around
-row v_k, over the columns the dot reaches for ranges between
+the range shrinks. So the band of beam k is :func:`band_rows` rows (half a
+laser window) around row v_k, over the columns the dot reaches for ranges between
 :data:`BAND_RANGE_FRACTIONS` of the slant range (a dot brought closer by a
 taller obstacle, or sent further by a deeper pit, leaves the refined band;
 its pixels are then sampled like the rest of the frame -- still
@@ -50,6 +50,13 @@ class Bands:
     origins: tuple[tuple[int, int], ...]
     width: int
     height: int
+
+
+def band_rows(window_px: int) -> int:
+    """Height of the ambient bands: half a laser window (at least 4 rows) --
+    the dot's core and its first ring, where the noise bar applies; the
+    laser window itself is wider to hold the Gaussian tails."""
+    return max(4, window_px // 2)
 
 
 def beam_rows_and_columns(scene: Scene, camera: CameraModel, ranges_m: tuple[float, float]

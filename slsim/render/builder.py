@@ -32,7 +32,7 @@ from slsim.physics import radiometry as rad
 from slsim.physics.optics import CameraModel
 from slsim.physics.sunlight import solar_spectra
 from slsim.products.passes import LEDS, SKY, SUN, projector_pass_name
-from slsim.render.bands import Bands, ambient_bands
+from slsim.render.bands import Bands, ambient_bands, band_rows
 from slsim.render.film import RenderGrid
 from slsim.render.response import BROADBAND_NM, broadband_srf, laser_srf
 from slsim.rig import RigPose, beam_directions_projector
@@ -107,13 +107,6 @@ def led_frame(scene: Scene, pose: RigPose) -> tuple[np.ndarray, np.ndarray]:
     axis = pose.camera_to_rover[:, 2]
     target = pose.camera_position_m + scene.rig.slant_range_m * axis
     return target - scene.leds.distance_m * axis, axis
-
-
-def band_rows(window_px: int) -> int:
-    """Height of the ambient bands: half a laser window (at least 4 rows) --
-    the dot's core and its first ring, where the noise bar applies; the
-    laser window itself is wider to hold the Gaussian tails."""
-    return max(4, window_px // 2)
 
 
 def led_exponent(beam_angle_deg: float) -> float:
@@ -237,10 +230,6 @@ class SceneDictBuilder:
             batch[f"w{k}"] = self._child(film, w, 10.0 + k, 10.0 + tag)
         return batch
 
-    def band_render_rows(self, y0: int) -> int:
-        """First render-grid row of the band whose first output row is ``y0``."""
-        return int(math.floor(self.grid.render_row(y0)))
-
     def _band_batch(self, wavelengths, srf) -> dict:
         """The ambient bands, fixed in the image: one child per band."""
         bands = self.layout.bands
@@ -249,7 +238,7 @@ class SceneDictBuilder:
         batch = {"type": "batch", "film": dict(film, width=len(bands.origins) * w),
                  "sampler": {"type": "ldsampler", "sample_count": self.scene.render.window_spp}}
         for k, (x0, y0) in enumerate(bands.origins):
-            ry0 = self.band_render_rows(y0)
+            ry0 = self.grid.first_render_row(y0)
             ox = (x0 + w / 2 - self.grid.width / 2) / w
             oy = (ry0 + h / 2 - self.grid.render_height / 2) / h
             batch[f"b{k}"] = self._child(film, w, ox, oy)

@@ -69,8 +69,9 @@ def apply_distortion(image: np.ndarray, camera: CameraModel, subdivisions: int |
         return image
     h, w = image.shape
     if subdivisions is None:
-        corners = np.array([[0.5, 0.5], [w - 0.5, 0.5], [0.5, h - 0.5], [w - 0.5, h - 0.5], [w / 2, h / 2]])
-        subdivisions = max(2, int(math.ceil(2 * math.sqrt(camera.distortion_jacobian(corners).max()))))
+        edge = np.array([[0.5, 0.5], [w - 0.5, 0.5], [0.5, h - 0.5], [w - 0.5, h - 0.5], [w / 2, 0.5],
+                         [w / 2, h - 0.5], [0.5, h / 2], [w - 0.5, h / 2], [w / 2, h / 2]])
+        subdivisions = max(2, int(math.ceil(2 * camera.distortion_stretch(edge).max())))
     n = subdivisions
     rows, cols = np.nonzero(image)
     values = image[rows, cols].astype(np.float64) / (n * n)
@@ -117,6 +118,10 @@ class RenderGrid:
     def render_row(self, out_row):
         """Render-grid row coordinate of an output-grid row boundary."""
         return (np.asarray(out_row, float) - self.height / 2) * self.row_scale + self.render_height / 2
+
+    def first_render_row(self, out_row: int) -> int:
+        """The render row a tile must start at to cover output row ``out_row``."""
+        return int(math.floor(self.render_row(out_row)))
 
     def to_output_rows(self, tile: np.ndarray, render_y0: int, out_y0: int, out_rows: int) -> np.ndarray:
         """Box-resample a tile whose first row is render row ``render_y0``

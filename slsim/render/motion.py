@@ -117,8 +117,8 @@ def smear_image_space(rs: RenderScene, passes: Passes, exposure_s: float, speed_
             if xb <= xa or yb <= ya:
                 continue
             tile = np.zeros_like(img[ya:yb, xa:xb])
-            x1, y1 = x0, y0
-            sl = (slice(max(y1, ya) - ya, min(y1 + rs.window, yb) - ya), slice(max(x1, xa) - xa, min(x1 + rs.window, xb) - xa))
+            sl = (slice(max(y0, ya) - ya, min(y0 + rs.window, yb) - ya),
+                  slice(max(x0, xa) - xa, min(x0 + rs.window, xb) - xa))
             tile[sl] = img[ya:yb, xa:xb][sl]
             flow = np.broadcast_to(shift, tile.shape + (2,))
             blurred[ya:yb, xa:xb] += _smear(tile, flow, steps)

@@ -35,7 +35,7 @@ def register() -> None:
     import mitsuba as mi
     import numpy as np
 
-    from slsim.photometry import MCEWEN_COEFFICIENTS
+    from slsim.physics.photometry import MCEWEN_COEFFICIENTS
 
     c1, c2, c3 = MCEWEN_COEFFICIENTS
 

@@ -2,7 +2,8 @@
 
 A pass's film integrates SRF(lambda) L(lambda) over wavelength. With
 SRF = QE x filter x lens x lambda / (h c) [e- J^-1] the film outputs
-photo-electrons s^-1 m^-2 sr^-1; times the pixel etendue p_x p_y A_a / f^2
+photo-electrons s^-1 m^-2 sr^-1; times the pixel etendue (the exact
+on-axis p_x p_y pi / (1 + 4 N^2) of :class:`slsim.physics.optics.CameraModel`)
 that is e-/s per pixel ([SEED001] Eq. 6-8).
 
 Every pass folds its light's spectrum into the SRF and uses an emitter

@@ -73,9 +73,8 @@ class RenderScene:
         self.pose = rig_pose(scene.rig)
         self.sun_direction_rover = sun_direction(scene.environment.sun)
         self.projectors = {projector_pass_name(p): p for p in scene.projectors}
-        builder = SceneDictBuilder(scene, self.camera, self.grid, self.pose, self.dot_windows)
-        self._builder = builder
-        d, self.layout = builder.build(world, self.sun_direction_rover)
+        d, self.layout = SceneDictBuilder(scene, self.camera, self.grid, self.pose, self.dot_windows).build(
+            world, self.sun_direction_rover)
         self.groups = self.layout.groups
         self.scene = mi.load_dict(d)
         self.params = mi.traverse(self.scene)
@@ -141,10 +140,10 @@ class RenderScene:
         if sun.spectrum == "spectrl2":
             raise ValueError(f"{self.cfg.name}: a SPECTRL2 Sun's spectrum depends on its elevation; "
                              f"build a new scene for a new elevation")
-        if not 0 < elevation_deg <= 90:
-            raise ValueError(f"elevation_deg: the Sun must be above the horizon (got {elevation_deg:g})")
-        self.sun_direction_rover = sun_direction(sun.model_copy(update={"elevation_deg": elevation_deg,
-                                                                        "azimuth_deg": azimuth_deg}))
+        from slsim.config.models import Sun
+
+        moved = Sun.model_validate({**sun.model_dump(), "elevation_deg": elevation_deg, "azimuth_deg": azimuth_deg})
+        self.sun_direction_rover = sun_direction(moved)
         d = -self.sun_direction_rover
         self.params[f"{SUN}.to_world"] = mi.ScalarTransform4f().look_at(
             origin=[0, 0, 0], target=d.tolist(), up=[0, 0, 1] if abs(d[2]) < 0.999 else [0, 1, 0])
@@ -200,7 +199,7 @@ class RenderScene:
             origins = []
             for k, centre in enumerate(centres_px[start:start + slots]):
                 x0, y0 = self.window_origin(centre)
-                ry0 = int(math.floor(self.grid.render_row(y0)))
+                ry0 = self.grid.first_render_row(y0)
                 origins.append((x0, y0, ry0))
                 # Offsets in units of the child's film, from the full camera's centre.
                 self.params[f"{sid}.w{k}.principal_point_offset_x"] = (x0 + w / 2 - self.width / 2) / w
@@ -224,12 +223,13 @@ class RenderScene:
         img = self._render(sensor, group, spp, seed, quality)
         w, out = bands.width, []
         for k, (x0, y0) in enumerate(bands.origins):
-            ry0 = self._builder.band_render_rows(y0)
+            ry0 = self.grid.first_render_row(y0)
             tile = self.grid.to_output_rows(img[:, k * w:(k + 1) * w], ry0, y0, bands.height)
             out.append((x0, y0, tile * window_of(self.falloff, x0, y0, w, bands.height)))
         return out
 
     def window_origin(self, centre_px: tuple[float, float]) -> tuple[int, int]:
-        """Top-left pixel of the window centred (to the nearest pixel) on ``centre_px``."""
-        half = self.window // 2
-        return int(math.floor(centre_px[0])) - half, int(math.floor(centre_px[1])) - half
+        """Top-left pixel of the ``window_px`` window whose centre is nearest
+        ``centre_px`` (within half a pixel, for even and odd sizes)."""
+        w = self.window
+        return int(math.floor(centre_px[0] - w / 2 + 0.5)), int(math.floor(centre_px[1] - w / 2 + 0.5))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import glob
 import os
+import platform
 import subprocess
 import sys
 import warnings
@@ -17,6 +18,10 @@ PROBE_TIMEOUT_S = 120
 
 class RendererWarning(UserWarning):
     """The renderer fell back to a slower variant."""
+
+
+class RendererUnavailable(RuntimeError):
+    """No Mitsuba variant can render here (``str()`` says which were tried)."""
 
 
 def _find_libllvm() -> str | None:
@@ -104,8 +109,21 @@ def ensure_variant(prefer: str | None = None) -> str:
                           "and single-threaded for Python plugins (install libllvm19)", RendererWarning,
                           stacklevel=2)
         return v
-    raise RuntimeError(f"no usable Mitsuba variant among {candidates}")
+    raise RendererUnavailable(f"no usable Mitsuba variant among {', '.join(candidates)}"
+                              + (" (set by SLSIM_VARIANT)" if forced else ""))
 
 
 def _has_cuda() -> bool:
     return any(os.path.exists(p) for p in ("/dev/nvidia0", "/dev/nvidiactl"))
+
+
+def versions() -> dict[str, str]:
+    """Versions of slsim and of what renders with it (recorded in scene.json)."""
+    import drjit
+    import mitsuba
+    import numpy
+
+    import slsim
+
+    return {"slsim": slsim.__version__, "mitsuba": mitsuba.__version__, "drjit": drjit.__version__,
+            "numpy": numpy.__version__, "python": platform.python_version()}

@@ -72,7 +72,9 @@ class Curve:
         return out if np.ndim(wavelength_nm) else out.reshape(())
 
 
-def _make_sd(wavelengths_nm, values, name: str, extrapolation: str):
+def make_sd(wavelengths_nm, values, name: str, extrapolation: str):
+    """A colour-science spectral distribution with linear interpolation and
+    the out-of-range rule ``extrapolation`` (``zero`` or ``constant``)."""
     import colour
 
     if extrapolation == "zero":
@@ -94,7 +96,7 @@ def _make_sd(wavelengths_nm, values, name: str, extrapolation: str):
 def constant_curve(value: float, name: str | None = None, units: str = "1") -> Curve:
     """A spectrally flat curve (e.g. a grey albedo given as a number)."""
     name = name or f"constant {value:g}"
-    sd = _make_sd([1.0, 1e5], [value, value], name, "constant")
+    sd = make_sd([1.0, 1e5], [value, value], name, "constant")
     return Curve(name, sd, {"source": "scene file", "units": units,
                             "method": "spectrally flat", "extrapolation": "constant"})
 
@@ -160,7 +162,7 @@ def read_curve_csv(path: Path) -> Curve:
     if len(rows) < 2:
         raise SpectrumError(f"{path}: needs at least two rows")
     table = np.array(rows)
-    sd = _make_sd(table[:, 0], table[:, 1], path.stem, meta["extrapolation"])
+    sd = make_sd(table[:, 0], table[:, 1], path.stem, meta["extrapolation"])
     return Curve(path.stem, sd, meta)
 
 
@@ -186,7 +188,7 @@ def load_curve(name: str) -> Curve:
         if key not in colour.SDS_ILLUMINANTS:
             raise SpectrumError(f"unknown CIE dataset {key!r}; known: {', '.join(_cie_names())}")
         src = colour.SDS_ILLUMINANTS[key]
-        sd = _make_sd(src.wavelengths, src.values, name, "zero")
+        sd = make_sd(src.wavelengths, src.values, name, "zero")
         return Curve(name, sd, {"source": f"CIE 15:2018 illuminant {key}, via colour-science",
                                 "units": "relative spectral power", "method": "tabulated",
                                 "extrapolation": "zero"})

@@ -25,7 +25,7 @@ import numpy as np
 
 from slsim import constants as k
 from slsim.config.models import Atmosphere
-from slsim.spectral.registry import Curve, _make_sd
+from slsim.spectral.registry import Curve, make_sd
 
 ORBIT_POSITIONS = ("mean", "perihelion", "aphelion")
 
@@ -80,7 +80,7 @@ def sd_sun_blackbody(distance_au: float, temperature_k: float = k.SOLAR_EFFECTIV
     radiance = colour.sd_blackbody(temperature_k, shape)
     solid_angle_factor = math.pi * (k.SOLAR_RADIUS_M / (distance_au * k.ASTRONOMICAL_UNIT_M)) ** 2
     name = f"blackbody {temperature_k:g} K at {distance_au:.4f} AU"
-    sd = _make_sd(radiance.wavelengths, radiance.values * solid_angle_factor, name, "zero")
+    sd = make_sd(radiance.wavelengths, radiance.values * solid_angle_factor, name, "zero")
     return Curve(name, sd, {"source": "Planck's law (colour-science), IAU 2015 nominal Sun",
                             "units": "W m^-2 nm^-1", "method": "pi B(T) (R_sun/D)^2",
                             "extrapolation": "zero"})
@@ -100,7 +100,7 @@ def sd_astm_g173(name: str) -> Curve:
 
     table = get_reference_spectra()
     column = ASTM_G173_COLUMNS[name]
-    sd = _make_sd(table.index.to_numpy(), table[column].to_numpy(), name, "zero")
+    sd = make_sd(table.index.to_numpy(), table[column].to_numpy(), name, "zero")
     return Curve(name, sd, {"source": "ASTM G173-03 via pvlib.spectrum.get_reference_spectra",
                             "units": "W m^-2 nm^-1", "method": "tabulated", "extrapolation": "zero"})
 
@@ -129,6 +129,6 @@ def spectrl2_irradiance(elevation_deg: float, atmosphere: Atmosphere | None = No
     meta = {"source": "SPECTRL2 (Bird & Riordan 1986) via pvlib.spectrum.spectrl2",
             "units": "W m^-2 nm^-1", "method": f"clear sky, Sun elevation {elevation_deg:g} deg",
             "extrapolation": "zero"}
-    direct = Curve("spectrl2 direct normal", _make_sd(wl, np.ravel(out["dni"]), "dni", "zero"), meta)
-    diffuse = Curve("spectrl2 diffuse horizontal", _make_sd(wl, np.ravel(out["dhi"]), "dhi", "zero"), meta)
+    direct = Curve("spectrl2 direct normal", make_sd(wl, np.ravel(out["dni"]), "dni", "zero"), meta)
+    diffuse = Curve("spectrl2 diffuse horizontal", make_sd(wl, np.ravel(out["dhi"]), "dhi", "zero"), meta)
     return direct, diffuse
