@@ -362,6 +362,3 @@ def _check_spectra(raw: dict, origin: dict, shown: str) -> None:
                              f"a {kind} must lie in [0, 1]"))
     if problems:
         raise ConfigError(problems)
-
-
-# --------------------------------------------------------------------------- checks on the typed scene
