@@ -11,14 +11,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-SCENES = ROOT / "scenes"
-
-
-def load(name: str):
-    from slsim.config import load_scene
-
-    return load_scene(SCENES / f"{name}.yaml")
+from support import ROOT, SCENES, load
 
 
 class SceneKit:

@@ -8,7 +8,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from conftest import load
+from support import load
 from slsim.camera import DetectorModel, expose, fixed_pattern
 from slsim.camera.chain import bloom_columns, dark_current_map
 from slsim.config.models import Stages

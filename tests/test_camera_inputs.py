@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import load
+from support import load
 from slsim.camera import DetectorModel, PassError, combine_passes, expose
 from slsim.camera.frames import expose_frames, frame_weights
 from slsim.config.models import Scene

@@ -5,7 +5,7 @@ import sys
 
 import pytest
 
-from conftest import SCENES, load
+from support import SCENES, load
 from slsim.config import ConfigError, load_scene
 
 SHIPPED = sorted(p.stem for p in SCENES.glob("*.yaml") if not p.name.startswith("_"))

@@ -11,7 +11,7 @@ import warnings
 import numpy as np
 import pytest
 
-from conftest import SCENES
+from support import SCENES
 from slsim.config import ConfigError, ConfigWarning, load_scene, render_memory_bytes
 from slsim.spectral import SpectrumError, load_curve
 from slsim.spectral.registry import read_curve_csv

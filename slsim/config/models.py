@@ -584,12 +584,31 @@ class Render(Strict):
 
 # --------------------------------------------------------------------------- operations
 class Traverse(Strict):
-    """Rover motion and timing ([SEED000] Sec V-VI)."""
+    """Rover motion and timing ([SEED000] Sec V-VI).
+
+    The rover drives from the origin of the rover frame of the scene (the
+    *world* frame of a traverse: x right, y forward, z up at frame 0) at
+    ``speed_m_per_s``, taking a frame every 1 / ``frame_rate_hz`` seconds.
+    Its heading is measured like the rig's yaw: counter-clockwise from +y
+    seen from above. With ``waypoints_m`` it follows that polyline from the
+    origin (heading along each segment); otherwise it turns at the constant
+    ``turn_rate_deg_per_s`` (positive: to the left), 0 for a straight line.
+    Its pitch and roll follow the ground under four wheels, ``wheelbase_m``
+    apart front to back and ``track_m`` apart side to side, centred on the
+    point under the camera.
+    """
 
     speed_m_per_s: NonNegative = 0.0
     frame_rate_hz: Positive = 1.0
     processing_latency_s: NonNegative = 0.0
     braking_distance_m: NonNegative = 0.0
+    heading_deg: Float = 0.0
+    turn_rate_deg_per_s: Float = 0.0
+    #: Points (x, y) [m] in the world frame the rover drives through, after
+    #: the origin; empty: the constant-turn path.
+    waypoints_m: list[tuple[Float, Float]] = []
+    wheelbase_m: Positive = 0.6
+    track_m: Positive = 0.5
 
 
 class Hazard(Strict):

@@ -6,6 +6,6 @@ rover frame (x right, y forward, z up; metres). Nothing here imports
 Mitsuba; the render stage hands these meshes to it in memory.
 """
 
-from slsim.world.build import Body, WorldModel, build_world
+from slsim.world.build import Body, WorldModel, build_world, ground_height
 
-__all__ = ["Body", "WorldModel", "build_world"]
+__all__ = ["Body", "WorldModel", "build_world", "ground_height"]

@@ -154,6 +154,15 @@ def _pixl_target(scene: Scene) -> list[Body]:
     return bodies
 
 
+def ground_height(scene: Scene, world: WorldModel):
+    """z(x, y) [m] of the ground the rover stands on: the terrain heightfield
+    (gravel included; extrapolated linearly outside it) or, on the flat-world
+    route, the terrain plane. PIXL targets have no ground to drive on."""
+    if world.heightfield is not None:
+        return world.heightfield.height_at
+    return _plane_height(scene)
+
+
 def build_world(scene: Scene) -> WorldModel:
     """Build every body of the scene's world, deterministically from its seed."""
     if scene.world.target is not None:
