@@ -269,3 +269,56 @@ def test_image_space_blur_under_strong_distortion(renderer, scene_kit):
         reg = labels == i
         assert math.dist(ndimage.center_of_mass(sub * reg), ndimage.center_of_mass(smeared * reg)) < 0.3
         assert (smeared * reg).sum() == pytest.approx((sub * reg).sum(), rel=0.02)
+
+
+# --------------------------------------------------------------------------- dot truth (issue 8, first step)
+def test_truth_on_flat_ground_is_its_own_reference(renderer, scene_kit):
+    """On the flat reference ground every dot is seen, at its expected
+    position, at height 0, on the terrain, and its camera range is the
+    distance from the camera to the hit point."""
+    from slsim.render.raycast import cast_dots
+
+    scene = scene_kit.variant("bumper_night_1p2m")
+    rs = scene_kit.build(scene)
+    d = cast_dots(rs, rs.projectors["laser_laser"])
+    assert list(d.visibility) == ["seen"] * 11 and set(d.surface) == {"terrain"}
+    np.testing.assert_allclose(d.expected_uv, d.pixel_uv, atol=1e-4)
+    np.testing.assert_allclose(d.height_m, 0.0, atol=1e-6)
+    np.testing.assert_allclose(d.camera_range_m, np.linalg.norm(d.hit_m - rs.pose.camera_position_m, axis=1))
+
+
+def test_truth_names_the_rock_a_beam_hits_and_its_height(renderer, scene_kit):
+    """A 0.2 m block placed on the central beam's ground point takes the
+    central dots: they report the rock, a height between 0 and the block's
+    top, and an image position shifted from the flat-ground reference along
+    the epipolar row only ([SEED000] Sec IV)."""
+    from slsim.render.raycast import cast_dots
+
+    flat = scene_kit.build(scene_kit.variant("bumper_night_1p2m"))
+    x, y, _ = cast_dots(flat, flat.projectors["laser_laser"]).hit_m[5]
+    scene = scene_kit.variant("bumper_night_1p2m", **{"world.rocks": [
+        {"rock_class": "ejecta_block", "position_m": (float(x), float(y)), "size_m": 0.2, "burial": 0.0}]})
+    rs = scene_kit.build(scene)
+    d = cast_dots(rs, rs.projectors["laser_laser"])
+    on_rock = d.surface == "rock_0"
+    assert on_rock[5] and 0 < on_rock.sum() < 11
+    assert np.all((d.height_m[on_rock] > 0.01) & (d.height_m[on_rock] < 0.2))
+    np.testing.assert_allclose(d.height_m[~on_rock], 0.0, atol=1e-6)
+    shift = d.pixel_uv[on_rock] - d.expected_uv[on_rock]
+    assert np.all(np.abs(shift[:, 0]) > 2) and np.allclose(shift[:, 1], 0, atol=1e-3)
+
+
+def test_truth_classes_for_dots_off_the_image_and_beams_that_miss(renderer, scene_kit):
+    from slsim.render.raycast import cast_dots, visibility_class
+
+    narrow = scene_kit.build(scene_kit.small(scene_kit.variant("bumper_night_1p2m"), 400, 48, keep_fov=False))
+    d = cast_dots(narrow, narrow.projectors["laser_laser"])
+    assert d.visibility[5] == "seen" and "off_image" in set(d.visibility)
+    tiny = scene_kit.variant("pixl_dense", **{"world.target": {"kind": "plane", "size_m": 0.004}})
+    rs = scene_kit.build(tiny)
+    d = cast_dots(rs, next(p for p in rs.projectors.values() if p.beam_count == 15))
+    assert "no_hit" in set(d.visibility) and not d.hit[d.visibility == "no_hit"].any()
+    # The classes from their three conditions (a truth table).
+    hit = np.array([1, 1, 1, 0], bool)
+    assert list(visibility_class(hit, np.array([1, 1, 0, 1], bool), np.array([1, 0, 1, 1], bool))) == [
+        "seen", "hidden", "off_image", "no_hit"]

@@ -15,6 +15,7 @@ from slsim.products.truth import DotTruth
 
 
 def _intersect(scene, origins: np.ndarray, directions: np.ndarray):
+    """First hits of rays: (valid, distance, id of the shape hit or "")."""
     import drjit as dr
     import mitsuba as mi
 
@@ -22,40 +23,78 @@ def _intersect(scene, origins: np.ndarray, directions: np.ndarray):
         hits = [scene.ray_intersect(mi.Ray3f(mi.Point3f(*map(float, o)), mi.Vector3f(*map(float, d))))
                 for o, d in zip(origins, directions)]
         valid = np.array([bool(h.is_valid()) for h in hits])
-        return valid, np.where(valid, [float(h.t) for h in hits], np.nan)
+        ids = np.array([h.shape.id() if ok else "" for h, ok in zip(hits, valid)], dtype=object)
+        return valid, np.where(valid, [float(h.t) for h in hits], np.nan), ids
     ray = mi.Ray3f(mi.Point3f(*[mi.Float(origins[:, i].astype(np.float32)) for i in range(3)]),
                    mi.Vector3f(*[mi.Float(directions[:, i].astype(np.float32)) for i in range(3)]))
     si = scene.ray_intersect(ray)
     t = np.array(si.t, dtype=np.float64)
     valid = np.array(si.is_valid(), dtype=bool)
-    return valid, np.where(valid, t, np.nan)
+    ids = np.full(len(origins), "", dtype=object)
+    for shape in scene.shapes():
+        ids[np.array(si.shape == mi.ShapePtr(shape), dtype=bool) & valid] = shape.id()
+    return valid, np.where(valid, t, np.nan), ids
 
 
-def cast_dots(render_scene, projector: Projector) -> DotTruth:
+def visibility_class(hit: np.ndarray, in_image: np.ndarray, unoccluded: np.ndarray) -> np.ndarray:
+    """Each beam's class (see :data:`slsim.products.truth.VISIBILITY`):
+    ``no_hit`` -- the beam meets nothing; ``off_image`` -- it lands outside
+    the image or behind the camera; ``hidden`` -- in the image but occluded
+    from the camera; ``seen`` -- the camera sees the dot."""
+    out = np.full(len(hit), "seen", dtype=object)
+    out[hit & in_image & ~unoccluded] = "hidden"
+    out[hit & ~in_image] = "off_image"
+    out[~hit] = "no_hit"
+    return out
+
+
+def terrain_plane(scene) -> tuple[np.ndarray, np.ndarray]:
+    """The scene's reference ground plane (point, unit normal): the
+    ``terrain`` plane through the point the rig's axis meets at the slant
+    range (the flat ground of [SEED000] Sec IV's reference positions)."""
+    from slsim.rig import central_ground_point
+
+    return central_ground_point(scene.rig), np.asarray(scene.terrain.normal, float)
+
+
+def cast_dots(render_scene, projector: Projector, ground_plane: tuple[np.ndarray, np.ndarray] | None = None
+              ) -> DotTruth:
+    """Truth of every beam of ``projector`` at the scene's current pose.
+
+    ``ground_plane`` (point, unit normal) is the local flat ground that
+    heights and the expected (flat-ground) positions refer to: the rover's
+    wheel plane on a traverse; by default the scene's terrain plane.
+    """
     from slsim.render.builder import beam_state
+    from slsim.rig import intersect_plane
 
     rs = render_scene
+    p0, normal = terrain_plane(rs.cfg) if ground_plane is None else ground_plane
     st = beam_state(projector, rs.pose)
-    hit, t = _intersect(rs.scene, st.origins_m, st.directions)
+    hit, t, surface = _intersect(rs.scene, st.origins_m, st.directions)
     # Refine in double precision: one step along the float32 hit distance is
     # already exact to ~1e-7 m; the hit point is taken in float64.
     points = st.origins_m + t[:, None] * st.directions
     camera = rs.camera
-    pinhole = camera.project((points - rs.pose.camera_position_m) @ rs.pose.camera_to_rover)
+    to_camera_frame = lambda p: (p - rs.pose.camera_position_m) @ rs.pose.camera_to_rover  # noqa: E731
+    pinhole = camera.project(to_camera_frame(points))
     uv = camera.distort(pinhole)
+    flat = intersect_plane(st.origins_m[0], st.directions, p0, normal)
+    expected = camera.distort(camera.project(to_camera_frame(flat)))
     cam = rs.pose.camera_position_m
     to_pt = points - cam
     dist = np.linalg.norm(to_pt, axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
         dirs = to_pt / dist[:, None]
-    seen_ok, seen_t = _intersect(rs.scene, np.repeat(cam[None], len(points), 0), np.nan_to_num(dirs))
+    seen_ok, seen_t, _ = _intersect(rs.scene, np.repeat(cam[None], len(points), 0), np.nan_to_num(dirs))
     unoccluded = seen_ok & (np.abs(seen_t - dist) < 1e-4 * np.maximum(dist, 1.0) + 2e-5)
     inside = (uv[:, 0] >= 0) & (uv[:, 0] < camera.width_px) & (uv[:, 1] >= 0) & (uv[:, 1] < camera.height_px)
     in_front = (to_pt @ rs.pose.camera_to_rover[:, 2]) > 0
-    visible = hit & inside & unoccluded & in_front
-    return DotTruth(points, hit, t, uv, pinhole, visible)
+    visibility = visibility_class(hit, inside & in_front, unoccluded)
+    return DotTruth(points, hit, t, uv, pinhole, visibility == "seen", expected_uv=expected, visibility=visibility,
+                    camera_range_m=np.where(hit, dist, np.nan), height_m=(points - p0) @ normal, surface=surface)
 
 
-def cast_all_dots(render_scene) -> dict[str, DotTruth]:
+def cast_all_dots(render_scene, ground_plane: tuple[np.ndarray, np.ndarray] | None = None) -> dict[str, DotTruth]:
     """:func:`cast_dots` for every projector of the scene, by pass name."""
-    return {name: cast_dots(render_scene, proj) for name, proj in render_scene.projectors.items()}
+    return {name: cast_dots(render_scene, proj, ground_plane) for name, proj in render_scene.projectors.items()}

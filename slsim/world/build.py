@@ -34,6 +34,10 @@ class Body:
     albedo: SpectrumRef
     #: Optional per-vertex albedo factor (variegation), len == vertices.
     albedo_scale: np.ndarray | None = None
+    #: What the body is, for truth labels: ``terrain``, ``backstop``,
+    #: ``rock`` or ``target``; rocks also carry their seed 000 Fig. 10 class.
+    category: str = "terrain"
+    rock_class: str | None = None
 
 
 @dataclass
@@ -94,7 +98,7 @@ def _backstop(scene: Scene, hf: Heightfield) -> Body:
     # height minus the plane's lowest height, which differ on a slope).
     drop = np.min(hf.z_m - plane(*np.meshgrid(hf.x_m, hf.y_m)))
     plane = Heightfield(xs, ys, plane(X, Y) + drop - BACKSTOP_DEPTH_M, np.ones((2, 2)))
-    return Body("backstop", plane.to_mesh(), surf.material, surf.albedo)
+    return Body("backstop", plane.to_mesh(), surf.material, surf.albedo, category="backstop")
 
 
 def _place(meshes: list[trimesh.Trimesh], x: float, y: float, ground_z: float, yaw_deg: float,
@@ -116,7 +120,7 @@ def _rocks(scene: Scene, hf: Heightfield | None) -> list[Body]:
         meshes = make_rock(r.rock_class, np.random.default_rng([scene.world.seed, 100 + i]), r.size_m)
         x, y = r.position_m
         bodies.append(Body(f"rock_{i}", _place(meshes, x, y, float(height(x, y)), r.yaw_deg, r.burial),
-                           surf_material, r.albedo))
+                           surf_material, r.albedo, category="rock", rock_class=r.rock_class))
     field_cfg = scene.world.rock_field
     tm = scene.world.terrain_mesh
     if field_cfg.density_per_m2 > 0 and tm is not None:
@@ -129,7 +133,7 @@ def _rocks(scene: Scene, hf: Heightfield | None) -> list[Body]:
             albedo = float(rng.uniform(*field_cfg.albedo_range))
             meshes = make_rock(cls, rng, float(size))
             rock = _place(meshes, x, y, float(height(x, y)), float(rng.uniform(0, 360)), 0.2)
-            bodies.append(Body(f"field_rock_{j}", rock, surf_material, albedo))
+            bodies.append(Body(f"field_rock_{j}", rock, surf_material, albedo, category="rock", rock_class=cls))
     return bodies
 
 
@@ -150,7 +154,7 @@ def _pixl_target(scene: Scene) -> list[Body]:
     for i, (mesh, albedo) in enumerate(parts):
         mesh = mesh.copy()
         mesh.apply_transform(frame)
-        bodies.append(Body(f"target_{i}", mesh, surf.material, albedo))
+        bodies.append(Body(f"target_{i}", mesh, surf.material, albedo, category="target"))
     return bodies
 
 
