@@ -264,6 +264,46 @@ def expose(
 
 
 @app.command()
+def dataset(
+    scene: Path = SceneArg,
+    out: Path = typer.Option(..., "-o", "--out", help="Output folder (new or empty, or a set to finish).",
+                             show_default=False),
+    frames: int = typer.Option(..., "--frames", help="Number of frames along the traverse.", show_default=False),
+    seed: int = typer.Option(0, "--seed", help="The set's seed (>= 0): frame i depends only on it, the scene and i."),
+    reference_frames: bool = typer.Option(False, "--reference-frames", help="Also write the laser-off frames."),
+    exr: bool = typer.Option(False, "--exr", help="Also write each frame's passes (EXR, e-/s)."),
+) -> None:
+    """Render a labelled traverse: frames, dot truth and hazard labels.
+
+    The rover drives the scene's traverse; each frame's laser-on DN frame
+    goes to OUT/frames/, its label record to OUT/labels/ and, once all are
+    done, OUT/labels.jsonl, OUT/dataset.json and OUT/README.md (which
+    describes every field). Run the same command again after an
+    interruption: finished frames are kept, the rest are made, and the
+    files equal those of an uninterrupted run.
+    """
+    from slsim.pipeline.dataset import DatasetRequest, check_dataset_dir, run_dataset
+    from slsim.products.atomic import OutputError
+
+    request = DatasetRequest(frames=frames, seed=seed, reference_frames=reference_frames, exr=exr)
+    cfg = _load(scene)
+    try:
+        request.check()
+        check_dataset_dir(out, cfg, request)
+    except (ValueError, OutputError) as exc:
+        _fail(str(exc))
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    with _run_failures(), Progress(TextColumn("dataset"), BarColumn(), MofNCompleteColumn(),
+                                   TimeRemainingColumn(), transient=True) as bar:
+        task = bar.add_task("frames", total=frames)
+        manifest = run_dataset(cfg, out, request, progress=lambda done, total: bar.update(task, completed=done))
+    c = manifest["counts"]
+    typer.echo(f"wrote {out}: {frames} frames ({c['hazard']} hazard, {c['clear']} clear, "
+               f"{c['transition']} at an obstacle's edge) [{manifest['variant']}]")
+
+
+@app.command()
 def spectra(name: Optional[str] = typer.Argument(None, help="Curve to describe; omit to list all.")) -> None:
     """List the spectral curves scenes may name, or describe one."""
     from slsim.spectral import SpectrumError, available_curves, load_curve

@@ -73,9 +73,9 @@ def _writable_ancestor(path: Path, option: str) -> None:
         raise OutputError(f"{option} {path}: {probe} is not writable")
 
 
-def check_output_dir(path: Path, option: str = "-o") -> Path:
+def check_output_dir(path: Path, option: str = "-o", manifest: str = MANIFEST) -> Path:
     """An output directory: not empty as a name, not a file, and either new,
-    empty, or an earlier slsim output set (which is then replaced whole)."""
+    empty, or an earlier slsim output (it holds ``manifest``)."""
     if str(path).strip() in ("", "."):
         raise OutputError(f"{option}: give a directory name (got {str(path)!r})")
     path = Path(path)
@@ -83,9 +83,9 @@ def check_output_dir(path: Path, option: str = "-o") -> Path:
         if not path.is_dir():
             raise OutputError(f"{option} {path}: exists and is not a directory")
         entries = [p for p in path.iterdir()]
-        if entries and not (path / MANIFEST).is_file():
+        if entries and not (path / manifest).is_file():
             raise OutputError(f"{option} {path}: holds other files and is not an slsim output "
-                              f"directory (no {MANIFEST}); choose a new or empty directory")
+                              f"directory (no {manifest}); choose a new or empty directory")
         if not os.access(path.parent if str(path.parent) else Path("."), os.W_OK | os.X_OK):
             raise OutputError(f"{option} {path}: its parent directory is not writable")
     else:

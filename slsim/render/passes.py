@@ -36,7 +36,8 @@ def window_centres(rs: RenderScene, dots: dict[str, DotTruth]) -> np.ndarray:
 
 
 def render_passes(rs: RenderScene, spp: int | None = None, seed: int | None = None,
-                  quality: str | None = None, progress=None, distort: bool = True) -> Passes:
+                  quality: str | None = None, progress=None, distort: bool = True,
+                  ground_plane: tuple[np.ndarray, np.ndarray] | None = None) -> Passes:
     """Every light group of ``rs`` at its current pose.
 
     Ambient groups (Sun, sky, LEDs) are rendered over the full frame and,
@@ -49,9 +50,11 @@ def render_passes(rs: RenderScene, spp: int | None = None, seed: int | None = No
     the low-discrepancy sampler). ``progress`` is an optional
     callable(name) called per pass. ``distort=False`` returns the pinhole
     passes (for image-space post-processing before the lens distortion).
+    ``ground_plane`` (point, normal) is the local ground the dot truth's
+    heights and expected positions refer to (default: the terrain plane).
     """
     seed = rs.cfg.render.seed if seed is None else seed
-    out = Passes({}, cast_all_dots(rs))
+    out = Passes({}, cast_all_dots(rs, ground_plane))
     for gi, group in enumerate(rs.groups):
         if progress:
             progress(group)

@@ -98,3 +98,15 @@ def cast_dots(render_scene, projector: Projector, ground_plane: tuple[np.ndarray
 def cast_all_dots(render_scene, ground_plane: tuple[np.ndarray, np.ndarray] | None = None) -> dict[str, DotTruth]:
     """:func:`cast_dots` for every projector of the scene, by pass name."""
     return {name: cast_dots(render_scene, proj, ground_plane) for name, proj in render_scene.projectors.items()}
+
+
+def cast_down(render_scene, points_m: np.ndarray, up: np.ndarray, above_m: float = 2.0
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """Heights of the scene's surface at ``points_m`` (N, 3) of a plane of
+    normal ``up``: rays start ``above_m`` above each point and go down
+    ``-up``; returns (height above the plane [m], NaN where nothing is hit;
+    name of the body hit, "" for none)."""
+    up = np.asarray(up, float) / np.linalg.norm(up)
+    origins = np.asarray(points_m, float) + above_m * up
+    hit, t, surface = _intersect(render_scene.scene, origins, np.repeat(-up[None], len(origins), 0))
+    return np.where(hit, above_m - t, np.nan), surface

@@ -73,6 +73,8 @@ class RenderScene:
         self.pose = rig_pose(scene.rig)
         self.sun_direction_rover = sun_direction(scene.environment.sun)
         self.projectors = {projector_pass_name(p): p for p in scene.projectors}
+        #: The world's bodies by name (what a ray cast's ``surface`` names).
+        self.bodies = {b.name: b for b in world.bodies}
         d, self.layout = SceneDictBuilder(scene, self.camera, self.grid, self.pose, self.dot_windows).build(
             world, self.sun_direction_rover)
         self.groups = self.layout.groups

@@ -1,0 +1,148 @@
+"""The layout and label schema of a labelled image set (``slsim dataset``).
+
+::
+
+    OUT/dataset.json          what the set is: scene, seed, options, versions
+                              (written first; ``complete`` once finished)
+    OUT/frames/NNNNNN.png     laser-on DN frame
+    OUT/frames/NNNNNN_ref.png laser-off frame (``--reference-frames``)
+    OUT/frames/NNNNNN.exr     passes, e-/s per pixel (``--exr``)
+    OUT/labels/NNNNNN.json    one frame's label record, written after its
+                              files (it lists them with their SHA-256)
+    OUT/labels.jsonl          every record in frame order (once finished)
+    OUT/README.md             every field, for whoever opens the folder
+
+A frame is done when its record exists and every file it lists has the
+recorded checksum; anything else (a missing, truncated or foreign file)
+is redone. Dots are COCO-style keypoints ``[x, y, v]``: v = 2 seen, 1 in
+the image but hidden, 0 absent (off the image or no hit, x = y = 0).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+from slsim.products.io import jsonable, to_json
+
+SCHEMA_VERSION = 1
+MANIFEST = "dataset.json"
+KEYPOINT_V = {"seen": 2, "hidden": 1, "off_image": 0, "no_hit": 0}
+
+
+def frame_stem(index: int) -> str:
+    return f"{index:06d}"
+
+
+def frame_files(index: int, reference: bool, exr: bool) -> dict[str, str]:
+    """Role -> path (relative to OUT) of one frame's files."""
+    stem = frame_stem(index)
+    files = {"frame": f"frames/{stem}.png"}
+    if reference:
+        files["reference"] = f"frames/{stem}_ref.png"
+    if exr:
+        files["passes"] = f"frames/{stem}.exr"
+    return files
+
+
+def record_path(out: Path, index: int) -> Path:
+    return Path(out) / "labels" / f"{frame_stem(index)}.json"
+
+
+def sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def keypoints(truth) -> list[list[float]]:
+    """COCO-style ``[x, y, v]`` per beam of a :class:`~slsim.products.truth.DotTruth`."""
+    out = []
+    for (x, y), vis in zip(truth.pixel_uv, truth.visibility):
+        v = KEYPOINT_V[str(vis)]
+        out.append([float(x), float(y), v] if v else [0.0, 0.0, 0])
+    return out
+
+
+def beam_records(truth) -> list[dict]:
+    """Everything the truth knows about each beam, one dict per beam."""
+    rec = jsonable(truth.to_record())
+    return [{k: rec[k][i] for k in rec} for i in range(len(truth.hit))]
+
+
+def frame_done(out: Path, index: int) -> bool:
+    """The frame's record exists and every file it lists is intact."""
+    path = record_path(out, index)
+    try:
+        record = json.loads(path.read_text(encoding="utf-8"))
+        return record["frame"] == index and all(
+            sha256(Path(out) / f["path"]) == f["sha256"] for f in record["files"].values())
+    except (OSError, ValueError, KeyError, TypeError):
+        return False
+
+
+def write_record(path: Path, record: dict) -> None:
+    Path(path).write_text(to_json(record) + "\n")
+
+
+def assemble_labels(out: Path, frames: int) -> str:
+    """``labels.jsonl`` text: every frame record in order, one line each."""
+    lines = []
+    for i in range(frames):
+        record = json.loads(record_path(out, i).read_text(encoding="utf-8"))
+        lines.append(json.dumps(record, separators=(",", ":"), allow_nan=False))
+    return "\n".join(lines) + "\n"
+
+
+README = """# slsim labelled image set
+
+Made by `slsim dataset` from the scene in `dataset.json` (resolved, with
+the seed, options and package versions). Frame i depends only on the
+scene, the seed and i.
+
+## Files
+- `frames/NNNNNN.png`: laser-on frame, DN (8-bit for ADCs up to 8 bits,
+  else 16-bit codes as they are).
+- `frames/NNNNNN_ref.png`: laser-off frame, same exposure, its own noise.
+- `frames/NNNNNN.exr`: the passes, one float32 channel per light, e-/s per
+  pixel (`sun`, `sky`, `laser_<projector>`, `leds`).
+- `labels.jsonl`: one JSON record per frame, in frame order (the same
+  records as `labels/NNNNNN.json`).
+
+## A frame record
+- `frame`, `time_s`: index and time since the start of the traverse.
+- `rover`: world-frame pose -- `x_m`, `y_m`, `z_m`, `heading_deg`
+  (counter-clockwise from +y seen from above), `pitch_deg` (nose up > 0),
+  `roll_deg` (right side down > 0). World frame: the rover frame of the
+  scene at frame 0 (x right, y forward, z up).
+- `sun`: `null` at night, else `elevation_deg` and `azimuth_deg`
+  (clockwise from the rover's forward axis at frame 0).
+- `exposure_s`: the shutter of both frames.
+- `hazard`: the label, from the scene's geometry (see below): `hazard`
+  (bool), `max_height_m` and `min_height_m` over the swath, `obstacle`
+  (`rock_3`, `field_rock_1`, `hole`, `terrain` or null), `obstacle_class`
+  (seed 000 Fig. 10 class of a rock, else null), `transition` (the label
+  of the previous or next frame differs: an obstacle's edge).
+- `dots`: per projector, `keypoints` -- `[x, y, v]` per beam like COCO
+  (v = 2 seen, 1 in the image but hidden, 0 absent with x = y = 0) -- and
+  `beams`, one record per beam: `pixel_uv` (image position after lens
+  distortion; origin at the image's top-left corner, pixel centres at
+  +0.5), `pinhole_uv`, `expected_uv` (the position on the flat ground
+  under the wheels: seed 000's reference), `visibility` (`seen`,
+  `hidden`, `off_image`, `no_hit`), `hit`, `range_m` (from the projector),
+  `camera_range_m`, `hit_m` (world frame), `height_m` (above the plane of
+  the wheels; negative below it) and `surface` (the body hit).
+- `files`: role -> `path` and `sha256` of this frame's files.
+
+## The hazard label
+The swath of a frame is the patch of the wheels' plane the dots cover:
+across, from the outermost dots' flat-ground positions (plus half the
+spacing of neighbouring dots); along, the distance the rover drives in one
+frame interval, centred on the dots (at least `HAZARD_MIN_DEPTH_M`). The
+scene's geometry is sampled over the swath by vertical ray casts on a grid
+of `HAZARD_GRID_M`; the frame is a hazard when any sample stands at least
+`hazard.min_obstacle_height_m` above the plane or lies that far below it.
+"""

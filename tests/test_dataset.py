@@ -1,0 +1,157 @@
+"""Labelled traverse sets: layout, truth against the rendered dots, hazard
+labels against a hand-placed rock, resume, refusals."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from slsim.cli import app
+
+pytestmark = pytest.mark.render
+
+TRAVERSE = """\
+extends: {base}
+name: test_traverse
+camera:
+  sensor: {{width_px: {w}, height_px: {h}}}
+  lens: {{focal_length_mm: {f}}}
+world:
+{world}
+render: {{window_px: 10, laser_spp: 64, window_spp: 16}}
+"""
+GRAVEL = """\
+  terrain_mesh: {size_x_m: 3.6, size_y_m: 5.0, centre_y_m: 2.0, grid_spacing_m: 0.02}
+  rock_field: {density_per_m2: 0}"""
+
+
+def _scene_file(tmp_path, scene_dir, base="bumper_night_1p2m", width=160, world=GRAVEL):
+    path = tmp_path / f"{base}_{width}.yaml"
+    path.write_text(TRAVERSE.format(base=scene_dir / f"{base}.yaml", w=width, h=width * 3 // 4,
+                                    f=3.5 * width / 1292, world=world))
+    return path
+
+
+def _run(*args):
+    result = CliRunner().invoke(app, ["dataset", *map(str, args)])
+    return result.exit_code, result.output
+
+
+def _files(folder):
+    return {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_layout_schema_and_counts(renderer, tmp_path, scene_dir):
+    scene = _scene_file(tmp_path, scene_dir)
+    code, out = _run(scene, "-o", tmp_path / "set", "--frames", 4, "--seed", 1, "--reference-frames")
+    assert code == 0, out
+    root = tmp_path / "set"
+    names = set(_files(root))
+    assert {"dataset.json", "labels.jsonl", "README.md"} <= names
+    assert {f"frames/{i:06d}{s}.png" for i in range(4) for s in ("", "_ref")} <= names
+    records = [json.loads(line) for line in (root / "labels.jsonl").read_text().splitlines()]
+    assert [r["frame"] for r in records] == [0, 1, 2, 3]
+    manifest = json.loads((root / "dataset.json").read_text())
+    assert manifest["complete"] and manifest["frames"] == 4 and manifest["identity"]["seed"] == 1
+    for r in records:
+        assert set(r) == {"frame", "time_s", "rover", "sun", "exposure_s", "hazard", "dots", "files"}
+        kp = r["dots"]["laser_laser"]["keypoints"]
+        beams = r["dots"]["laser_laser"]["beams"]
+        assert len(kp) == len(beams) == 11
+        for (x, y, v), b in zip(kp, beams):
+            assert v == {"seen": 2, "hidden": 1, "off_image": 0, "no_hit": 0}[b["visibility"]]
+            assert (x, y) == ((0.0, 0.0) if v == 0 else tuple(b["pixel_uv"]))
+        assert r["time_s"] == pytest.approx(r["frame"] / 0.5)  # traverse.frame_rate_hz
+        assert r["rover"]["y_m"] == pytest.approx(0.1 * r["time_s"], abs=1e-12)  # 0.1 m/s straight ahead
+    assert manifest["counts"]["hazard"] + manifest["counts"]["clear"] == 4
+
+
+def test_truth_positions_are_the_rendered_dots(renderer, tmp_path, scene_dir):
+    """Every seen dot's truth position is the centroid of its noise-free
+    laser pass (--exr) within 0.3 px, on gravel and rocks."""
+    from slsim.products.io import read_passes_exr
+
+    scene = _scene_file(tmp_path, scene_dir, width=480)
+    code, out = _run(scene, "-o", tmp_path / "set", "--frames", 3, "--exr")
+    assert code == 0, out
+    checked = 0
+    for line in (tmp_path / "set" / "labels.jsonl").read_text().splitlines():
+        r = json.loads(line)
+        laser = read_passes_exr(tmp_path / "set" / r["files"]["passes"]["path"])["laser_laser"]
+        yy, xx = np.mgrid[0:laser.shape[0], 0:laser.shape[1]] + 0.5
+        for x, y, v in r["dots"]["laser_laser"]["keypoints"]:
+            if v != 2:
+                continue
+            near = (np.abs(xx - x) < 4) & (np.abs(yy - y) < 4)
+            w = laser * near
+            assert math.hypot((w * xx).sum() / w.sum() - x, (w * yy).sum() / w.sum() - y) < 0.3
+            checked += 1
+    assert checked >= 25
+
+
+def test_hazard_label_follows_a_hand_placed_rock(renderer, tmp_path, scene_dir, scene_kit):
+    """Flat world, one 0.3 m ejecta block ahead: the frames before it are
+    clear, the frames whose swath holds it are hazards naming it, the
+    frames after are clear again, and the edges are flagged."""
+    world = "  terrain_mesh: null\n  rocks: [{rock_class: ejecta_block, position_m: [0.26, 1.2], size_m: 0.3, burial: 0}]"
+    scene = _scene_file(tmp_path, scene_dir, world=world)
+    code, out = _run(scene, "-o", tmp_path / "set", "--frames", 8)
+    assert code == 0, out
+    labels = [json.loads(line)["hazard"] for line in (tmp_path / "set" / "labels.jsonl").read_text().splitlines()]
+    flags = [lab["hazard"] for lab in labels]
+    assert not flags[0] and not flags[-1] and any(flags)
+    first, last = flags.index(True), len(flags) - 1 - flags[::-1].index(True)
+    assert all(flags[first:last + 1])  # one contiguous run
+    for lab in labels[first:last + 1]:
+        assert lab["obstacle"] == "rock_0" and lab["obstacle_class"] == "ejecta_block"
+        assert lab["max_height_m"] >= 0.1
+    for k, lab in enumerate(labels):
+        assert lab["transition"] == (k in (first - 1, first, last, last + 1))
+    clear = [lab for lab in labels if not lab["hazard"]]
+    assert all(abs(lab["max_height_m"]) < 1e-4 for lab in clear)  # flat ground elsewhere
+
+
+def test_resume_after_a_kill_gives_the_same_bytes(renderer, tmp_path, scene_dir):
+    """A run stopped after two frames, then run again, ends with the same
+    files as an uninterrupted run; a damaged frame is found and redone."""
+    from slsim.config import load_scene
+    from slsim.pipeline.dataset import DatasetRequest, run_dataset
+
+    scene = load_scene(_scene_file(tmp_path, scene_dir))
+    request = DatasetRequest(frames=4, seed=3, reference_frames=True)
+    run_dataset(scene, tmp_path / "whole", request)
+
+    def stop_after_two(done, total):
+        if done == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_dataset(scene, tmp_path / "resumed", request, progress=stop_after_two)
+    assert not (tmp_path / "resumed" / "labels.jsonl").exists()
+    assert sorted(p.name for p in (tmp_path / "resumed" / "labels").iterdir()) == ["000000.json", "000001.json"]
+    made = []
+    run_dataset(scene, tmp_path / "resumed", request, progress=lambda done, total: made.append(done))
+    assert made == [2, 3, 4]  # the first two were kept
+    assert _files(tmp_path / "resumed") == _files(tmp_path / "whole")
+    # Truncate a frame: the next run redoes exactly that one.
+    png = tmp_path / "resumed" / "frames" / "000001.png"
+    png.write_bytes(png.read_bytes()[:100])
+    made.clear()
+    run_dataset(scene, tmp_path / "resumed", request, progress=lambda done, total: made.append(done))
+    assert made == [3, 4]
+    assert _files(tmp_path / "resumed") == _files(tmp_path / "whole")
+
+
+def test_bad_arguments_and_foreign_folders_are_refused(renderer, tmp_path, scene_dir):
+    scene = _scene_file(tmp_path, scene_dir)
+    code, out = _run(scene, "-o", tmp_path / "a", "--frames", 0)
+    assert code == 2 and "--frames: must be >= 1" in out
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "notes.txt").write_text("keep me")
+    code, out = _run(scene, "-o", tmp_path / "mine", "--frames", 1)
+    assert code == 2 and "no dataset.json" in out and (tmp_path / "mine" / "notes.txt").exists()
+    assert _run(scene, "-o", tmp_path / "set", "--frames", 1, "--seed", 1)[0] == 0
+    code, out = _run(scene, "-o", tmp_path / "set", "--frames", 1, "--seed", 2)
+    assert code == 2 and "another scene, seed or options" in out
