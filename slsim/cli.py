@@ -272,6 +272,11 @@ def dataset(
     seed: int = typer.Option(0, "--seed", help="The set's seed (>= 0): frame i depends only on it, the scene and i."),
     reference_frames: bool = typer.Option(False, "--reference-frames", help="Also write the laser-off frames."),
     exr: bool = typer.Option(False, "--exr", help="Also write each frame's passes (EXR, e-/s)."),
+    workers: Optional[int] = typer.Option(None, "--workers", help="Local Dask worker processes, one Mitsuba "
+                                          "thread each (1: in this process, without Dask). Default: one per "
+                                          "core for sets of 50 frames or more (faster than threads), else 1."),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Address of a running Dask "
+                                            "distributed scheduler to send the frames to (tcp://HOST:PORT)."),
 ) -> None:
     """Render a labelled traverse: frames, dot truth and hazard labels.
 
@@ -286,6 +291,13 @@ def dataset(
     from slsim.products.atomic import OutputError
 
     request = DatasetRequest(frames=frames, seed=seed, reference_frames=reference_frames, exr=exr)
+    if workers is not None and workers < 1:
+        _fail(f"--workers: must be >= 1 (got {workers})")
+    if scheduler is not None and workers is not None:
+        _fail("--workers and --scheduler: give one or the other")
+    from slsim.pipeline.dataset import default_workers
+
+    workers = default_workers(frames) if workers is None else workers
     cfg = _load(scene)
     try:
         request.check()
@@ -297,7 +309,8 @@ def dataset(
     with _run_failures(), Progress(TextColumn("dataset"), BarColumn(), MofNCompleteColumn(),
                                    TimeRemainingColumn(), transient=True) as bar:
         task = bar.add_task("frames", total=frames)
-        manifest = run_dataset(cfg, out, request, progress=lambda done, total: bar.update(task, completed=done))
+        manifest = run_dataset(cfg, out, request, progress=lambda done, total: bar.update(task, completed=done),
+                               workers=workers, scheduler=scheduler)
     c = manifest["counts"]
     typer.echo(f"wrote {out}: {frames} frames ({c['hazard']} hazard, {c['clear']} clear, "
                f"{c['transition']} at an obstacle's edge) [{manifest['variant']}]")

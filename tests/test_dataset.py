@@ -155,3 +155,26 @@ def test_bad_arguments_and_foreign_folders_are_refused(renderer, tmp_path, scene
     assert _run(scene, "-o", tmp_path / "set", "--frames", 1, "--seed", 1)[0] == 0
     code, out = _run(scene, "-o", tmp_path / "set", "--frames", 1, "--seed", 2)
     assert code == 2 and "another scene, seed or options" in out
+
+
+@pytest.mark.slow
+def test_two_dask_workers_give_the_same_bytes_as_one_process(renderer, tmp_path, scene_dir):
+    pytest.importorskip("distributed")
+    scene = _scene_file(tmp_path, scene_dir)
+    assert _run(scene, "-o", tmp_path / "one", "--frames", 4, "--seed", 5)[0] == 0
+    code, out = _run(scene, "-o", tmp_path / "two", "--frames", 4, "--seed", 5, "--workers", 2)
+    assert code == 0, out
+    assert _files(tmp_path / "two") == _files(tmp_path / "one")
+
+
+@pytest.mark.slow
+def test_a_running_scheduler_takes_the_frames(renderer, tmp_path, scene_dir):
+    distributed = pytest.importorskip("distributed")
+    scene = _scene_file(tmp_path, scene_dir)
+    assert _run(scene, "-o", tmp_path / "one", "--frames", 2, "--seed", 6)[0] == 0
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:
+        code, out = _run(scene, "-o", tmp_path / "remote", "--frames", 2, "--seed", 6,
+                         "--scheduler", cluster.scheduler_address)
+    assert code == 0, out
+    assert _files(tmp_path / "remote") == _files(tmp_path / "one")

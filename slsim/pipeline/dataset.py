@@ -160,12 +160,83 @@ def write_frame(out: Path, index: int, record: dict, payload: dict, request: Dat
         layout.write_record(tmp, record)
 
 
+#: Below this many frames a set is made in-process: starting Dask workers
+#: (~3 s, each building its own world and kernels) costs more than the two
+#: processes save. Measured on 2 cores, full frames: 2 workers x 1 thread
+#: against 1 process x 2 threads, night 7.4 vs 5.3 frames/s, lunar day 2.7
+#: vs 1.8, Earth day 1.5 vs 1.2 (the Python and numpy stages overlap).
+AUTO_WORKERS_MIN_FRAMES = 50
+
+
+def default_workers(frames: int) -> int:
+    """One worker per core for sets large enough to repay starting them."""
+    import os
+
+    return (os.cpu_count() or 1) if frames >= AUTO_WORKERS_MIN_FRAMES else 1
+
+
+_MAKERS: dict[str, FrameMaker] = {}
+
+
+def make_frame_files(scene_json: str, out: str, request: DatasetRequest, index: int,
+                     threads: int | None = None) -> int:
+    """Make and write frame ``index`` (what a worker runs; everything it
+    takes is plain data, so it can run in any process). The world and the
+    Mitsuba scene are built once per process and kept."""
+    if threads:
+        import drjit as dr
+
+        dr.set_thread_count(threads)
+    maker = _MAKERS.get(scene_json)
+    if maker is None or maker.request != request:
+        _MAKERS.clear()
+        maker = _MAKERS[scene_json] = FrameMaker(Scene.model_validate_json(scene_json), request)
+    record, payload = maker.make(index)
+    write_frame(Path(out), index, record, payload, request)
+    return index
+
+
+def _in_process(scene_json, out, request, todo):
+    for i in todo:
+        yield make_frame_files(scene_json, str(out), request, i)
+
+
+def _on_dask(scene_json, out, request, todo, workers, scheduler):
+    """Frames as Dask tasks, on a local cluster of ``workers`` processes (one
+    Mitsuba thread each when they share this machine's cores) or on the
+    ``distributed`` scheduler at ``scheduler``. A task whose worker dies is
+    rerun elsewhere; its files are written atomically, so nothing is lost or
+    half-written."""
+    import os
+
+    from distributed import Client, LocalCluster, as_completed
+
+    if scheduler:
+        client, cluster, threads = Client(scheduler), None, None
+    else:
+        threads = max(1, (os.cpu_count() or 1) // workers)
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+        client = Client(cluster)
+    try:
+        futures = [client.submit(make_frame_files, scene_json, str(out), request, i, threads, key=f"frame-{i}",
+                                 retries=2, pure=False) for i in todo]
+        for future in as_completed(futures):
+            yield future.result()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
 def run_dataset(scene: Scene, out: Path, request: DatasetRequest,
-                progress: Callable[[int, int], None] | None = None) -> dict:
+                progress: Callable[[int, int], None] | None = None, workers: int = 1,
+                scheduler: str | None = None) -> dict:
     """Make (or finish) the set in ``out``; returns its ``dataset.json``.
 
     Frames already done (record present, files intact) are kept; the rest
-    are made in order. ``progress(done, total)`` is called after each frame.
+    are made in this process (``workers=1``, no scheduler) or as Dask tasks
+    (``workers`` > 1 local processes, or an existing ``scheduler``
+    address). ``progress(done, total)`` is called after each frame.
     """
     from slsim.render.variant import ensure_variant, versions
 
@@ -179,10 +250,10 @@ def run_dataset(scene: Scene, out: Path, request: DatasetRequest,
     done = request.frames - len(todo)
     if progress:
         progress(done, request.frames)
-    maker = FrameMaker(scene, request) if todo else None
-    for i in todo:
-        record, payload = maker.make(i)
-        write_frame(out, i, record, payload, request)
+    scene_json = scene.model_dump_json()
+    frames = _on_dask(scene_json, out, request, todo, workers, scheduler) if (workers > 1 or scheduler) else \
+        _in_process(scene_json, out, request, todo)
+    for _ in frames:
         done += 1
         if progress:
             progress(done, request.frames)
