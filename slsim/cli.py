@@ -265,10 +265,16 @@ def expose(
 
 @app.command()
 def dataset(
-    scene: Path = SceneArg,
-    out: Path = typer.Option(..., "-o", "--out", help="Output folder (new or empty, or a set to finish).",
-                             show_default=False),
-    frames: int = typer.Option(..., "--frames", help="Number of frames along the traverse.", show_default=False),
+    scene: Path = typer.Argument(..., metavar="SCENE|export", help="Scene YAML file; or `export` to convert "
+                                 "the finished set FOLDER (see --coco).", show_default=False),
+    folder: Optional[Path] = typer.Argument(None, metavar="[FOLDER]", help="With `export`: the set's folder.",
+                                            show_default=False),
+    out: Optional[Path] = typer.Option(None, "-o", "--out", help="Output folder (new or empty, or a set to "
+                                       "finish).", show_default=False),
+    coco: Optional[Path] = typer.Option(None, "--coco", help="With `export`: write COCO keypoint annotations "
+                                        "(.json) here, the hazard label as the category.", show_default=False),
+    frames: Optional[int] = typer.Option(None, "--frames", help="Number of frames along the traverse.",
+                                         show_default=False),
     seed: int = typer.Option(0, "--seed", help="The set's seed (>= 0): frame i depends only on it, the scene and i."),
     reference_frames: bool = typer.Option(False, "--reference-frames", help="Also write the laser-off frames."),
     exr: bool = typer.Option(False, "--exr", help="Also write each frame's passes (EXR, e-/s)."),
@@ -286,17 +292,25 @@ def dataset(
     describes every field). Run the same command again after an
     interruption: finished frames are kept, the rest are made, and the
     files equal those of an uninterrupted run.
+
+    `slsim dataset export FOLDER --coco FILE.json` writes a finished set's
+    labels as COCO keypoint annotations.
     """
-    from slsim.pipeline.dataset import DatasetRequest, check_dataset_dir, run_dataset
+    from slsim.pipeline.dataset import DatasetRequest, check_dataset_dir, default_workers, run_dataset
     from slsim.products.atomic import OutputError
 
+    if str(scene) == "export":
+        _export_coco(folder, coco)
+        return
+    if folder is not None or coco is not None:
+        _fail("FOLDER and --coco go with `slsim dataset export FOLDER --coco FILE.json`")
+    if out is None or frames is None:
+        _fail("slsim dataset SCENE needs -o OUT and --frames N")
     request = DatasetRequest(frames=frames, seed=seed, reference_frames=reference_frames, exr=exr)
     if workers is not None and workers < 1:
         _fail(f"--workers: must be >= 1 (got {workers})")
     if scheduler is not None and workers is not None:
         _fail("--workers and --scheduler: give one or the other")
-    from slsim.pipeline.dataset import default_workers
-
     workers = default_workers(frames) if workers is None else workers
     cfg = _load(scene)
     try:
@@ -314,6 +328,25 @@ def dataset(
     c = manifest["counts"]
     typer.echo(f"wrote {out}: {frames} frames ({c['hazard']} hazard, {c['clear']} clear, "
                f"{c['transition']} at an obstacle's edge) [{manifest['variant']}]")
+
+
+def _export_coco(folder: Path | None, coco: Path | None) -> None:
+    from slsim.products.atomic import OutputError, check_output_file, committed_files
+    from slsim.products.dataset import MANIFEST, coco_annotations
+    from slsim.products.io import to_json
+
+    if folder is None or coco is None:
+        _fail("slsim dataset export FOLDER --coco FILE.json: give the set's folder and the output file")
+    if not (folder / MANIFEST).is_file():
+        _fail(f"{folder}: not an slsim set (no {MANIFEST})")
+    try:
+        check_output_file(coco, (".json",), "--coco")
+        data = coco_annotations(folder)
+    except (OutputError, ValueError) as exc:
+        _fail(str(exc))
+    with _run_failures(), committed_files(coco) as (tmp,):
+        tmp.write_text(to_json(data) + "\n")
+    typer.echo(f"wrote {coco}: {len(data['images'])} images, {len(data['annotations'])} keypoint annotations")
 
 
 @app.command()

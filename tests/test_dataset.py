@@ -178,3 +178,24 @@ def test_a_running_scheduler_takes_the_frames(renderer, tmp_path, scene_dir):
                          "--scheduler", cluster.scheduler_address)
     assert code == 0, out
     assert _files(tmp_path / "remote") == _files(tmp_path / "one")
+
+
+def test_coco_export_of_a_finished_set(renderer, tmp_path, scene_dir):
+    scene = _scene_file(tmp_path, scene_dir)
+    assert _run(scene, "-o", tmp_path / "set", "--frames", 3)[0] == 0
+    code, out = _run("export", tmp_path / "set", "--coco", tmp_path / "coco.json")
+    assert code == 0, out
+    coco = json.loads((tmp_path / "coco.json").read_text())
+    records = [json.loads(line) for line in (tmp_path / "set" / "labels.jsonl").read_text().splitlines()]
+    assert [c["name"] for c in coco["categories"]] == ["clear", "hazard"]
+    assert len(coco["categories"][0]["keypoints"]) == 11
+    assert len(coco["images"]) == len(coco["annotations"]) == 3
+    for ann, rec in zip(coco["annotations"], records):
+        kp = np.array(ann["keypoints"]).reshape(-1, 3)
+        assert kp.tolist() == rec["dots"]["laser_laser"]["keypoints"]
+        assert ann["num_keypoints"] == int((kp[:, 2] > 0).sum())
+        assert coco["categories"][ann["category_id"] - 1]["name"] == ("hazard" if rec["hazard"]["hazard"] else "clear")
+        seen = kp[kp[:, 2] > 0]
+        assert ann["bbox"][0] == pytest.approx(seen[:, 0].min()) and ann["bbox"][2] >= 0
+    code, out = _run("export", tmp_path / "nothing", "--coco", tmp_path / "c.json")
+    assert code == 2 and "not an slsim set" in out

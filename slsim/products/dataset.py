@@ -146,3 +146,47 @@ scene's geometry is sampled over the swath by vertical ray casts on a grid
 of `HAZARD_GRID_M`; the frame is a hazard when any sample stands at least
 `hazard.min_obstacle_height_m` above the plane or lies that far below it.
 """
+
+
+#: COCO categories of a frame: its hazard label.
+COCO_CATEGORIES = ("clear", "hazard")
+
+
+def coco_annotations(out: Path) -> dict:
+    """COCO keypoint annotations of a finished set: one image per frame and
+    one annotation per frame whose category is its hazard label and whose
+    keypoints are every beam of every projector, ``[x, y, v]`` (v = 0 not
+    labelled, 1 labelled but hidden, 2 seen; ``num_keypoints`` counts v > 0).
+    The box is the seen and hidden dots' bounding box. Custom keypoints
+    need their own OKS sigmas in whatever scores them."""
+    out = Path(out)
+    manifest = json.loads((out / MANIFEST).read_text(encoding="utf-8"))
+    if not manifest.get("complete"):
+        raise ValueError(f"{out}: the set is not finished (run slsim dataset again to finish it)")
+    sensor = manifest["identity"]["scene"]["camera"]["sensor"]
+    names = []
+    for projector in manifest["identity"]["scene"]["projectors"]:
+        beams = projector["beams"]
+        count = beams["count"] if beams["layout"] == "row" else beams["rows"] * beams["columns"]
+        names += [f"{projector['name']}_{k}" for k in range(count)]
+    categories = [{"id": i + 1, "name": n, "supercategory": "frame", "keypoints": names, "skeleton": []}
+                  for i, n in enumerate(COCO_CATEGORIES)]
+    images, annotations = [], []
+    for line in (out / "labels.jsonl").read_text(encoding="utf-8").splitlines():
+        record = json.loads(line)
+        i = record["frame"]
+        images.append({"id": i + 1, "file_name": record["files"]["frame"]["path"], "width": sensor["width_px"],
+                       "height": sensor["height_px"]})
+        kp = [p for dots in record["dots"].values() for p in dots["keypoints"]]
+        labelled = [(x, y) for x, y, v in kp if v > 0]
+        if labelled:
+            xs, ys = zip(*labelled)
+            bbox = [min(xs), min(ys), max(xs) - min(xs), max(ys) - min(ys)]
+        else:
+            bbox = [0.0, 0.0, 0.0, 0.0]
+        annotations.append({"id": i + 1, "image_id": i + 1,
+                            "category_id": COCO_CATEGORIES.index("hazard" if record["hazard"]["hazard"] else "clear") + 1,
+                            "keypoints": [c for p in kp for c in p], "num_keypoints": len(labelled),
+                            "bbox": bbox, "area": bbox[2] * bbox[3], "iscrowd": 0})
+    return {"info": {"description": f"slsim set {out.name}", "version": str(SCHEMA_VERSION)},
+            "images": images, "annotations": annotations, "categories": categories}
