@@ -162,7 +162,9 @@ def write_dn_frame(path: Path, dn: np.ndarray, bits: int, fmt: str | None = None
         raise ValueError(f"{path}: frames are written as {', '.join(FRAME_FORMATS)}")
     codes = np.clip(np.floor(np.asarray(dn, np.float64) + 0.5), 0, 2**bits - 1)
     img = Image.fromarray(codes.astype(np.uint8), mode="L") if bits <= 8 else Image.fromarray(codes.astype(np.uint16))
-    img.save(path, format=fmt)
+    # zlib level 1: a fifth of the default's time for a few % more bytes
+    # (still lossless and deterministic).
+    img.save(path, format=fmt, **({"compress_level": 1} if fmt == "PNG" else {}))
 
 
 def read_dn_frame(path: Path) -> np.ndarray:
