@@ -142,8 +142,9 @@ The swath of a frame is the patch of the wheels' plane the dots cover:
 across, from the outermost dots' flat-ground positions (plus half the
 spacing of neighbouring dots); along, the distance the rover drives in one
 frame interval, centred on the dots (at least 5 cm). The scene's geometry
-is sampled over the swath by vertical ray casts on a 1 cm grid; the frame is a hazard when any sample stands at least
-`hazard.min_obstacle_height_m` above the plane or lies that far below it.
+is sampled over the swath by vertical ray casts on a 1 cm grid; the frame
+is a hazard when any sample stands at least `hazard.min_obstacle_height_m`
+above the plane or lies that far below it.
 """
 
 
