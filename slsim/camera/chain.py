@@ -8,6 +8,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from slsim.camera import noise
+from slsim.camera.noise import NoiseKey
 from slsim.config.models import Scene, Stages
 from slsim.physics.sensor import adc_max_code, quantisation_noise_e, scene_dark_current_e_per_s, system_gain_dn_per_e
 
@@ -101,9 +103,12 @@ def dark_current_map(model: DetectorModel, pattern: FixedPattern, hot_pixels: bo
 
 # --------------------------------------------------------------------------- stages
 def photo_electrons_mean(rate_e_per_s: np.ndarray, exposure_s: float, gain_map: np.ndarray | None) -> np.ndarray:
-    """Exposure and PRNU: mean photo-electrons, rate x t x per-pixel gain."""
-    mean = np.asarray(rate_e_per_s, np.float64) * exposure_s
-    return mean * gain_map if gain_map is not None else mean
+    """Exposure and PRNU: mean photo-electrons, rate x t x per-pixel gain
+    (a new float64 array)."""
+    mean = np.multiply(np.asarray(rate_e_per_s), exposure_s, dtype=np.float64)
+    if gain_map is not None:
+        mean *= gain_map
+    return mean
 
 
 def dark_charge_mean(dark_e_per_s: np.ndarray, exposure_s: float) -> np.ndarray:
@@ -111,11 +116,22 @@ def dark_charge_mean(dark_e_per_s: np.ndarray, exposure_s: float) -> np.ndarray:
     return dark_e_per_s * exposure_s
 
 
-def shot_noise(mean_e: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+def shot_noise(mean_e: np.ndarray, rng: np.random.Generator | NoiseKey, out: np.ndarray | None = None) -> np.ndarray:
     """Shot noise: Poisson with the mean charge. Photo-electrons and dark
     electrons are drawn together -- a sum of independent Poisson variables
-    is Poisson with the summed mean -- one draw per pixel."""
-    return rng.poisson(mean_e)
+    is Poisson with the summed mean -- one draw per pixel.
+
+    With a numpy Generator: ``rng.poisson`` (int64 counts). With a
+    ``NoiseKey``: the keyed sampler ``slsim.camera.noise.poisson`` (float64
+    counts), each pixel's count a function of the key, its index and its
+    own mean only; ``out`` (float64, may be ``mean_e``) receives it."""
+    if isinstance(rng, NoiseKey):
+        return noise.poisson(mean_e, rng, noise.SHOT_STREAM, out=out)
+    counts = rng.poisson(mean_e)
+    if out is None:
+        return counts
+    out[...] = counts
+    return out
 
 
 def bloom_columns(charge_e: np.ndarray, full_well_e: float) -> tuple[np.ndarray, float]:
@@ -246,8 +262,14 @@ def _run_mask(runs: _Runs, shape: tuple[int, int]) -> np.ndarray:
     return np.cumsum(edges, axis=1)[:, :-1] > 0
 
 
-def read_noise(charge_e: np.ndarray, sigma_e: float, rng: np.random.Generator) -> np.ndarray:
-    """Gaussian read noise of ``sigma_e`` electrons (EMVA sigma_d)."""
+def read_noise(charge_e: np.ndarray, sigma_e: float, rng: np.random.Generator | NoiseKey) -> np.ndarray:
+    """Gaussian read noise of ``sigma_e`` electrons (EMVA sigma_d), a new
+    array. With a ``NoiseKey`` the keyed ``slsim.camera.noise.normal``, in
+    its own stream (independent of the shot noise's)."""
+    if isinstance(rng, NoiseKey):
+        y = noise.normal(np.shape(charge_e), rng, sigma_e, noise.READ_STREAM)
+        y += charge_e
+        return y
     return charge_e + rng.normal(0.0, sigma_e, charge_e.shape)
 
 
@@ -284,9 +306,16 @@ def check_exposure_s(exposure_s: float) -> float:
     return t
 
 
-def expose(rate_e_per_s: np.ndarray, exposure_s: float, model: DetectorModel, rng: np.random.Generator,
+def expose(rate_e_per_s: np.ndarray, exposure_s: float, model: DetectorModel, rng: np.random.Generator | NoiseKey,
            pattern: FixedPattern | None = None) -> Frame:
-    """Run the detector chain on a photo-electron-rate image."""
+    """Run the detector chain on a photo-electron-rate image.
+
+    ``rng`` draws the temporal noise: a numpy Generator (shot then read
+    noise from its stream, so one pixel's light shifts every later pixel's
+    noise), or a ``NoiseKey(seed, frame)`` for keyed, counter-based draws
+    (``slsim.camera.noise``): each pixel's shot and read noise depend only
+    on the key, the pixel and its own charge, the same on any thread count.
+    """
     exposure_s = check_exposure_s(exposure_s)
     st = model.stages
     if pattern is None:
@@ -298,7 +327,7 @@ def expose(rate_e_per_s: np.ndarray, exposure_s: float, model: DetectorModel, rn
     if st.dark_current:
         q += dark_charge_mean(dark_current_map(model, pattern, st.hot_pixels), exposure_s)
     if st.photon_shot_noise:
-        q = shot_noise(q, rng)
+        q = shot_noise(q, rng, out=q if isinstance(rng, NoiseKey) else None)  # ``q`` is this call's own array
     lost = 0.0
     if st.full_well:
         if st.blooming:
@@ -309,6 +338,20 @@ def expose(rate_e_per_s: np.ndarray, exposure_s: float, model: DetectorModel, rn
     electrons = q
     if st.read_noise:
         q = read_noise(q, model.read_noise_e, rng)  # a new array: ``electrons`` keeps the charge
-    y = to_dn(q, model.gain_dn_per_e, model.black_offset_dn)
-    dn = adc(y, model.adc_bits) if st.adc else y
+    if q is electrons or q.dtype != np.float64:
+        y = to_dn(q, model.gain_dn_per_e, model.black_offset_dn)
+        dn = adc(y, model.adc_bits) if st.adc else y
+    else:  # ``to_dn`` and ``adc`` in place on the read-out array: the same numbers, no temporaries
+        y = q
+        y *= model.gain_dn_per_e
+        y += model.black_offset_dn
+        dn = _adc_in_place(y, model.adc_bits) if st.adc else y
     return Frame(dn, electrons, exposure_s, lost)
+
+
+def _adc_in_place(signal_dn: np.ndarray, bits: int) -> np.ndarray:
+    """``adc`` overwriting its float64 input on the way."""
+    signal_dn += 0.5
+    np.floor(signal_dn, out=signal_dn)
+    np.clip(signal_dn, 0, adc_max_code(bits), out=signal_dn)
+    return signal_dn.astype(np.uint16)

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from slsim.camera.chain import DetectorModel, Frame, check_exposure_s, expose, fixed_pattern
+from slsim.camera.chain import DetectorModel, Frame, NoiseKey, check_exposure_s, expose, fixed_pattern
 from slsim.camera.exposure import PassError, auto_exposure_s, combine_passes
 from slsim.config.models import Scene
 from slsim.products.passes import LEDS, SKY, SUN, projector_pass_name, scene_pass_names
@@ -108,5 +108,7 @@ def expose_frames(scene: Scene, passes: dict[str, np.ndarray], seed: int = 0, ex
         t = exposure_s if exposure_s is not None else det.exposure_s
     t = check_exposure_s(t)
     pattern = fixed_pattern(model, on.shape)
-    return FramePair(expose(on, t, model, np.random.default_rng([seed, LASER_ON]), pattern),
-                     expose(off, t, model, np.random.default_rng([seed, LASER_OFF]), pattern), t)
+    # Keyed noise: each pixel's draw depends only on (seed, frame, pixel), so
+    # light in one place never reshuffles the noise elsewhere.
+    return FramePair(expose(on, t, model, NoiseKey(seed, LASER_ON), pattern),
+                     expose(off, t, model, NoiseKey(seed, LASER_OFF), pattern), t)
