@@ -163,8 +163,8 @@ def write_frame(out: Path, index: int, record: dict, payload: dict, request: Dat
 #: Below this many frames a set is made in-process: starting Dask workers
 #: (~3 s, each building its own world and kernels) costs more than the two
 #: processes save. Measured on 2 cores, full frames: 2 workers x 1 thread
-#: against 1 process x 2 threads, night 7.4 vs 5.3 frames/s, lunar day 2.7
-#: vs 1.8, Earth day 1.5 vs 1.2 (the Python and numpy stages overlap).
+#: against 1 process x 2 threads, night 8.3 vs 7.4 frames/s, lunar day 2.9
+#: vs 2.3, Earth day 2.0 vs 1.5 (the Python and numpy stages overlap).
 AUTO_WORKERS_MIN_FRAMES = 50
 
 
@@ -186,7 +186,10 @@ def make_frame_files(scene_json: str, out: str, request: DatasetRequest, index: 
     if threads:
         import drjit as dr
 
+        from slsim.camera import noise
+
         dr.set_thread_count(threads)
+        noise.THREADS = threads  # the keyed sampler's threads, too
     maker = _MAKERS.get(scene_json)
     if maker is None or maker.request != request:
         _MAKERS.clear()
