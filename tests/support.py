@@ -12,3 +12,16 @@ def load(name: str):
     from slsim.config import load_scene
 
     return load_scene(SCENES / f"{name}.yaml")
+
+
+def detector_model(**overrides):
+    """A plain test detector: 2e4 e- well, 10 e- read noise, K = 0.2 DN/e-,
+    20 DN offset, 12 bits, no fixed patterns; ``overrides`` replace fields."""
+    from slsim.camera import DetectorModel
+    from slsim.config.models import Stages
+
+    base = dict(full_well_e=2e4, read_noise_e=10.0, dark_current_e_per_s=0.0, gain_dn_per_e=0.2,
+                black_offset_dn=20.0, adc_bits=12, prnu=0.0, dsnu=0.0, hot_pixel_fraction=0.0,
+                hot_pixel_dark_current_e_per_s=0.0, fixed_pattern_seed=0, stages=Stages())
+    base.update(overrides)
+    return DetectorModel(**base)

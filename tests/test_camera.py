@@ -8,7 +8,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from support import load
+from support import load, detector_model
 from slsim.camera import DetectorModel, expose, fixed_pattern
 from slsim.camera.chain import bloom_columns, dark_current_map
 from slsim.config.models import Stages
@@ -18,12 +18,7 @@ N = SHAPE[0] * SHAPE[1]
 NOISE_FREE = Stages(photon_shot_noise=False, dark_current=False, prnu=False, full_well=False, read_noise=False)
 
 
-def _model(**kw) -> DetectorModel:
-    base = dict(full_well_e=2e4, read_noise_e=10.0, dark_current_e_per_s=0.0, gain_dn_per_e=0.2,
-                black_offset_dn=20.0, adc_bits=12, prnu=0.0, dsnu=0.0, hot_pixel_fraction=0.0,
-                hot_pixel_dark_current_e_per_s=0.0, fixed_pattern_seed=0, stages=Stages())
-    base.update(kw)
-    return DetectorModel(**base)
+_model = detector_model
 
 
 def test_photon_transfer_curve():

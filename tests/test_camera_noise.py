@@ -19,10 +19,9 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from slsim.camera import DetectorModel, expose
-from slsim.camera import noise
+from slsim.camera import expose, noise
 from slsim.camera.noise import NoiseKey
-from slsim.config.models import Stages
+from support import detector_model
 
 N = 1 << 20  # samples per law: a few chunks, both the one- and several-thread chunking
 KEY = NoiseKey(seed=20240611, frame=3)
@@ -294,12 +293,7 @@ SHAPE = (256, 256)
 PIX = SHAPE[0] * SHAPE[1]
 
 
-def _model(**kw) -> DetectorModel:
-    base = dict(full_well_e=2e4, read_noise_e=10.0, dark_current_e_per_s=0.0, gain_dn_per_e=0.2,
-                black_offset_dn=20.0, adc_bits=12, prnu=0.0, dsnu=0.0, hot_pixel_fraction=0.0,
-                hot_pixel_dark_current_e_per_s=0.0, fixed_pattern_seed=0, stages=Stages())
-    base.update(kw)
-    return DetectorModel(**base)
+_model = detector_model
 
 
 def test_photon_transfer_curve_with_keyed_noise():
