@@ -278,6 +278,12 @@ def dataset(
     seed: int = typer.Option(0, "--seed", help="The set's seed (>= 0): frame i depends only on it, the scene and i."),
     reference_frames: bool = typer.Option(False, "--reference-frames", help="Also write the laser-off frames."),
     exr: bool = typer.Option(False, "--exr", help="Also write each frame's passes (EXR, e-/s)."),
+    truth_images: bool = typer.Option(False, "--truth-images", help="Also write per-pixel truth (EXR: depth_m, "
+                                      "object_id; ids named in each record's truth_objects)."),
+    motion_blur_s: Optional[float] = typer.Option(None, "--motion-blur-s", help="Integrate each frame over "
+                                                  "this many seconds of driving (motion blur)."),
+    motion_method: str = typer.Option("subframes", "--motion-method", help="subframes (exact: sub-frame "
+                                      "renders) or image (image-space smear, faster)."),
     workers: Optional[int] = typer.Option(None, "--workers", help="Local Dask worker processes, one Mitsuba "
                                           "thread each (1: in this process, without Dask). Default: one per "
                                           "core for sets of 50 frames or more (faster than threads), else 1."),
@@ -306,7 +312,8 @@ def dataset(
         _fail("FOLDER and --coco go with `slsim dataset export FOLDER --coco FILE.json`")
     if out is None or frames is None:
         _fail("slsim dataset SCENE needs -o OUT and --frames N")
-    request = DatasetRequest(frames=frames, seed=seed, reference_frames=reference_frames, exr=exr)
+    request = DatasetRequest(frames=frames, seed=seed, reference_frames=reference_frames, exr=exr,
+                             truth_images=truth_images, motion_blur_s=motion_blur_s, motion_method=motion_method)
     if workers is not None and workers < 1:
         _fail(f"--workers: must be >= 1 (got {workers})")
     if scheduler is not None and workers is not None:
@@ -384,6 +391,16 @@ def _terminate(signum, frame):  # pragma: no cover - exercised by a subprocess t
     raise KeyboardInterrupt
 
 
+def _caused_by_interrupt(exc: BaseException) -> bool:
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
 def _click_exception_type():
     """The ClickException class behind typer's errors (typer >= 0.22
     vendors click as ``typer._click``; older versions use click itself)."""
@@ -410,6 +427,11 @@ def main() -> None:
             typer.echo(f"slsim: error: {message}{where}", err=True)
         sys.exit(exc.exit_code)
     except (KeyboardInterrupt, typer.Abort):  # pragma: no cover
+        code = 130
+    except RuntimeError as exc:
+        # Dr.Jit wraps an interrupt raised inside a render in a RuntimeError.
+        if not _caused_by_interrupt(exc):
+            raise
         code = 130
     if code == 130:
         typer.echo("slsim: interrupted; nothing was half-written", err=True)

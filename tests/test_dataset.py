@@ -21,16 +21,17 @@ camera:
 world:
 {world}
 render: {{window_px: 10, laser_spp: 64, window_spp: 16}}
+traverse: {{speed_m_per_s: {speed}}}
 """
 GRAVEL = """\
   terrain_mesh: {size_x_m: 3.6, size_y_m: 5.0, centre_y_m: 2.0, grid_spacing_m: 0.02}
   rock_field: {density_per_m2: 0}"""
 
 
-def _scene_file(tmp_path, scene_dir, base="bumper_night_1p2m", width=160, world=GRAVEL):
-    path = tmp_path / f"{base}_{width}.yaml"
+def _scene_file(tmp_path, scene_dir, base="bumper_night_1p2m", width=160, world=GRAVEL, speed=0.1):
+    path = tmp_path / f"{base}_{width}_{speed:g}.yaml"
     path.write_text(TRAVERSE.format(base=scene_dir / f"{base}.yaml", w=width, h=width * 3 // 4,
-                                    f=3.5 * width / 1292, world=world))
+                                    f=3.5 * width / 1292, world=world, speed=speed))
     return path
 
 
@@ -157,10 +158,113 @@ def test_bad_arguments_and_foreign_folders_are_refused(renderer, tmp_path, scene
     assert code == 2 and "another scene, seed or options" in out
 
 
+def test_a_long_traverse_meets_obstacles_and_clear_ground(renderer, tmp_path, scene_dir):
+    """20 frames over 4 m of gravel with obstacles placed for a 35 % share:
+    both hazard and clear frames occur, the hazards name placed obstacles,
+    and the rover really drives out of the scene's frame-0 rectangle (the
+    terrain under the last frames' dots exists: every seen dot is on
+    terrain, gravel or an obstacle, never the backstop)."""
+    world = GRAVEL + "\n  obstacles: {share: 0.35}"
+    scene = _scene_file(tmp_path, scene_dir, world=world)
+    code, out = _run(scene, "-o", tmp_path / "set", "--frames", 20, "--seed", 1)
+    assert code == 0, out
+    records = [json.loads(line) for line in (tmp_path / "set" / "labels.jsonl").read_text().splitlines()]
+    flags = [r["hazard"]["hazard"] for r in records]
+    assert 0 < sum(flags) < 20
+    assert any(r["hazard"]["obstacle"].startswith("obstacle_") for r in records if r["hazard"]["hazard"])
+    assert records[-1]["rover"]["y_m"] == pytest.approx(3.8)
+    classes = {b["class"] for r in records for b in r["dots"]["laser_laser"]["beams"] if b["visibility"] == "seen"}
+    assert "backstop" not in classes and "terrain" in classes
+
+
+def test_truth_images_give_depth_and_objects(renderer, tmp_path, scene_dir):
+    """Per-pixel truth (--truth-images): at every seen dot the depth image
+    holds the camera-frame depth of the dot's 3-D hit (within the depth
+    change across a pixel), and the object there is the one the beam hit."""
+    from slsim.config import load_scene
+    from slsim.pipeline.traverse import posed_rig, rover_pose
+    from slsim.products.io import read_passes_exr
+    from slsim.rig import rig_pose
+
+    world = "  terrain_mesh: null\n  rocks: [{rock_class: ejecta_block, position_m: [0.26, 1.2], size_m: 0.3, burial: 0}]"
+    path = _scene_file(tmp_path, scene_dir, world=world, width=320)
+    code, out = _run(path, "-o", tmp_path / "set", "--frames", 4, "--truth-images")
+    assert code == 0, out
+    scene = load_scene(path)
+    checked, on_rock = 0, 0
+    for line in (tmp_path / "set" / "labels.jsonl").read_text().splitlines():
+        r = json.loads(line)
+        truth = read_passes_exr(tmp_path / "set" / r["files"]["truth"]["path"])
+        objects = {int(k): v["name"] for k, v in r["truth_objects"].items()}
+        rover = rover_pose(scene.traverse, r["time_s"])
+        pose = posed_rig(rig_pose(scene.rig), rover)
+        for (x, y, v), b in zip(r["dots"]["laser_laser"]["keypoints"], r["dots"]["laser_laser"]["beams"]):
+            if v != 2:
+                continue
+            z = (np.asarray(b["hit_m"]) - pose.camera_position_m) @ pose.camera_to_rover[:, 2]
+            px = int(y), int(x)
+            assert abs(truth["depth_m"][px] - z) < 0.02 * z
+            assert objects[int(truth["object_id"][px])] == b["object"]
+            checked += 1
+            on_rock += b["object"] == "rock_0"
+    assert checked >= 30 and on_rock >= 3
+
+
+def test_motion_blur_smears_the_dots_and_keeps_their_energy(renderer, tmp_path, scene_dir):
+    """--motion-blur-s over 1 s at 0.3 m/s on flat ground (where a still
+    rig sees the same dots wherever it stands): the laser energy is kept
+    within 3 % and the dots stay put, a blur of zero width."""
+    from slsim.products.io import read_passes_exr
+
+    world = "  terrain_mesh: null\n  rocks: []"  # flat ground: the dots' energy does not change as it drives
+    path = _scene_file(tmp_path, scene_dir, world=world, width=320, speed=0.3)
+    for name, extra in (("still", []), ("blur", ["--motion-blur-s", 1.0])):
+        code, out = _run(path, "-o", tmp_path / name, "--frames", 1, "--exr", *extra)
+        assert code == 0, out
+    still = read_passes_exr(tmp_path / "still" / "frames" / "000000.exr")["laser_laser"].astype(float)
+    blur = read_passes_exr(tmp_path / "blur" / "frames" / "000000.exr")["laser_laser"].astype(float)
+    assert blur.sum() == pytest.approx(still.sum(), rel=0.03)
+
+    def spread(img):
+        yy = np.mgrid[0:img.shape[0], 0:img.shape[1]][0] + 0.5
+        col = img.sum(axis=1)
+        mean = (col * yy[:, 0]).sum() / col.sum()
+        return ((img * (yy - mean) ** 2).sum() / img.sum())
+
+    assert spread(blur) == pytest.approx(spread(still), rel=0.03)
+
+
+def test_sigkill_mid_run_then_rerun_gives_the_same_bytes(renderer, tmp_path, scene_dir):
+    """The CLI killed with SIGKILL once frames are being written, then run
+    again: it finishes, and every file equals an uninterrupted run's."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    scene = _scene_file(tmp_path, scene_dir, speed=0.5)
+    args = [str(scene), "--frames", "6", "--seed", "4", "--reference-frames"]
+    assert _run(*args, "-o", tmp_path / "whole")[0] == 0
+    out = tmp_path / "killed"
+    proc = subprocess.Popen([sys.executable, "-c", "from slsim.cli import main; main()", "dataset", *args,
+                             "-o", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline and not (out / "labels" / "000001.json").exists():
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    assert (out / "labels" / "000001.json").exists() and not (out / "labels.jsonl").exists()
+    code, msg = _run(*args, "-o", out)
+    assert code == 0, msg
+    assert _files(out) == _files(tmp_path / "whole")
+
+
 @pytest.mark.slow
 def test_two_dask_workers_give_the_same_bytes_as_one_process(renderer, tmp_path, scene_dir):
+    """Frames 1 m apart (two per world segment): the workers build and swap
+    regions in their own order, the bytes are those of one process."""
     pytest.importorskip("distributed")
-    scene = _scene_file(tmp_path, scene_dir)
+    scene = _scene_file(tmp_path, scene_dir, speed=0.5)
     assert _run(scene, "-o", tmp_path / "one", "--frames", 4, "--seed", 5)[0] == 0
     code, out = _run(scene, "-o", tmp_path / "two", "--frames", 4, "--seed", 5, "--workers", 2)
     assert code == 0, out

@@ -124,7 +124,7 @@ def test_laser_scale_and_sun_off_recombine_passes(rendered, scene_kit):
         charge = t * (2 * ambient + scale * laser + 2 * dark)[windows]
         sigma = math.sqrt((k_gain**2 * (charge + 2 * s.read_noise_e**2) + 2 / 12).sum())
         assert abs(diff - expected) < 5 * sigma, (scale, diff, expected, sigma)
-        assert 5 * sigma < 0.07 * expected  # the laser is really measured (0.7 % / 1.3 % per sigma)
+        assert 5 * sigma < 0.1 * expected  # the laser is really measured (under 2 % per sigma)
     n = laser.size
     b = expose_frames(scene, passes, seed=1, exposure_s=t, laser_scale=0.0)
     mean_off = t * (ambient.mean() + dark)

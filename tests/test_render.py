@@ -260,7 +260,7 @@ def test_cast_shadow_falls_where_geometry_says(scene_kit, renderer):
 
     rs = RenderScene(scene, world)
     img = rs.render_group("sun", spp=16, seed=0)
-    rock = next(b.mesh for b in world.bodies if b.name.startswith("rock"))
+    rock = next(b.mesh for b in world.bodies if b.name == "rock_0")
     sun = direction(15.0, 120.0)
     v = np.asarray(rock.vertices)
     shadow_pts = v[:, :2] - (v[:, 2:3] / sun[2]) * sun[:2]  # along -sun onto z = 0

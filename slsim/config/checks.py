@@ -77,6 +77,7 @@ def scene_problems(scene: Scene) -> list[tuple[tuple, str]]:
     if scene.world.holes and scene.world.terrain_mesh is None:
         problems.append((("world", "holes"), "holes are dug into a terrain mesh; this scene has none "
                          "(world.terrain_mesh is null)"))
+    problems += _obstacle_problems(scene)
     need, have = render_memory_bytes(scene), physical_memory_bytes()
     if have and need > have:
         s, n = scene.camera.sensor, len(_pass_names(scene))
@@ -85,6 +86,23 @@ def scene_problems(scene: Scene) -> list[tuple[tuple, str]]:
                          f"(estimate: {n} float32 pass{'es' if n != 1 else ''} plus working frames), more "
                          f"than this machine's {_gib(have)} of physical memory"))
     return problems
+
+
+def _obstacle_problems(scene: Scene) -> list[tuple[tuple, str]]:
+    obstacles = scene.world.obstacles
+    if obstacles is None:
+        return []
+    out = []
+    if scene.hazard is None:
+        out.append((("world", "obstacles"), "obstacles line the hazard swath; this scene has no `hazard` "
+                    "section (hazard.swath_width_m)"))
+    if scene.world.target is not None:
+        out.append((("world", "obstacles"), "obstacles go on rover terrain, not on a PIXL target"))
+    pits = sorted(set(obstacles.kinds) & {"hole", "crater"})
+    if pits and scene.world.terrain_mesh is None:
+        out.append((("world", "obstacles", "kinds"), f"{' and '.join(pits)} are dug into a terrain mesh; this "
+                    "scene has none (world.terrain_mesh is null)"))
+    return out
 
 
 def _pass_names(scene: Scene) -> list[str]:

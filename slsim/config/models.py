@@ -425,9 +425,12 @@ class Gravel(Strict):
 class TerrainMesh(Strict):
     """Heightfield terrain: fractal (fBm) roughness plus craters and gravel.
 
-    The patch is ``size_x_m`` x ``size_y_m`` centred at (0, ``centre_y_m``)
-    in the rover frame, sampled every ``grid_spacing_m``. Roughness has a
-    power spectrum ~ k^-(2 hurst + 2) scaled to ``rms_height_m``.
+    The terrain is defined over the whole plane (:mod:`slsim.world.field`)
+    and meshed, every ``grid_spacing_m``, where the rover can see it: the
+    ``size_x_m`` x ``size_y_m`` rectangle centred at (0, ``centre_y_m``)
+    in the rover's own frame, carried along with the rover on a traverse
+    (whole tiles of about 0.5 m that touch it). Roughness has a power
+    spectrum ~ k^-(2 hurst + 2) and the pointwise RMS ``rms_height_m``.
     """
 
     size_x_m: Positive = 3.0
@@ -483,6 +486,38 @@ class Hole(Strict):
     depth_m: Positive
 
 
+ObstacleKind = Literal["large_angular", "ejecta_block", "small_angular", "aggregate", "hole", "crater"]
+
+
+class Obstacles(Strict):
+    """Hazards on the rover's path, for labelled traverse sets ([SEED000]
+    Sec VI: 30-40 % of the frames see one).
+
+    The plane is cut into square cells of a side chosen from ``share``
+    (:mod:`slsim.world.obstacles`); each cell draws one candidate at a
+    uniform position and keeps it when it lies within half the hazard
+    swath (``hazard.swath_width_m``) of the traverse's path and at least
+    ``clearance_m`` from its start. ``height_range_m`` is how far a rock
+    stands out of the ground or how deep a hole or crater goes below it.
+    """
+
+    share: Annotated[Float, Field(gt=0, lt=1)] = 0.35
+    kinds: Annotated[list[ObstacleKind], Field(min_length=1)] = [
+        "large_angular", "ejecta_block", "small_angular", "aggregate", "hole", "crater"]
+    height_range_m: tuple[Positive, Positive] = (0.12, 0.30)
+    #: Rock albedo drawn uniformly in [min, max] ([SEED000] Sec V: <10 % to 33 %).
+    albedo_range: tuple[Annotated[Float, Field(gt=0, le=1)], Annotated[Float, Field(gt=0, le=1)]] = (0.10, 0.33)
+    clearance_m: NonNegative = 1.0
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "Obstacles":
+        for name in ("height_range_m", "albedo_range"):
+            lo, hi = getattr(self, name)
+            if lo > hi:
+                raise ValueError(f"{name} must be [min, max] (got {[lo, hi]})")
+        return self
+
+
 class PixlTarget(Strict):
     """[SEED001] targets, centred on the camera axis at the slant range.
 
@@ -527,6 +562,7 @@ class World(Strict):
     rocks: list[PlacedRock] = []
     rock_field: RockField = RockField()
     holes: list[Hole] = []
+    obstacles: Obstacles | None = None
 
 
 class Distortion(Strict):

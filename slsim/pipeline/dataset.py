@@ -8,16 +8,22 @@ stopped at any point and finished later, and any frame can be made alone:
 the files are the same bytes as an uninterrupted run. Layout and label
 schema: :mod:`slsim.products.dataset`.
 
-The world is the scene's own world (its terrain mesh, rocks and holes, in
-the world frame of frame 0); beyond the terrain patch the backstop plane
-shows flat ground.
+The world is defined over the whole plane (:mod:`slsim.world`), so a
+traverse may run as far as it likes: frames on the same ``SEGMENT_M`` of
+path share one built region of it (the terrain tiles under the carried
+terrain rectangle along the segment, their rocks, the obstacles placed on
+the path), swapped into the one Mitsuba scene of the process without
+recompiling. A region depends only on its segment, and every tile only on
+its own indices, so frame i is the same bytes whichever process makes it
+and in whatever order. Beyond the region the backstop plane shows flat
+ground.
 """
 
 from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Callable
 
@@ -39,20 +45,32 @@ class DatasetRequest:
     seed: int = 0
     reference_frames: bool = False
     exr: bool = False
+    truth_images: bool = False
+    #: Integrate each frame over this long while the rover drives (None: a
+    #: still frame); ``motion_method`` as ``slsim render --motion-method``.
+    motion_blur_s: float | None = None
+    motion_method: str = "subframes"
 
     def check(self) -> None:
+        from slsim.pipeline.render_job import MOTION_METHODS
+
         if self.frames < 1:
             raise ValueError(f"--frames: must be >= 1 (got {self.frames})")
         if not 0 <= self.seed < 2**63:
             raise ValueError(f"--seed: must be in [0, 2^63) (got {self.seed})")
+        t = self.motion_blur_s
+        if t is not None and not (math.isfinite(t) and t >= 0):
+            raise ValueError(f"--motion-blur-s: must be a finite number of seconds >= 0 (got {t})")
+        if self.motion_method not in MOTION_METHODS:
+            raise ValueError(f"--motion-method: must be 'subframes' or 'image' (got {self.motion_method!r})")
 
 
 def identity(scene: Scene, request: DatasetRequest) -> dict:
     """What makes two runs the same set (the frame count may grow)."""
     from slsim import __version__
 
-    return {"schema_version": layout.SCHEMA_VERSION, "slsim": __version__, "seed": request.seed,
-            "reference_frames": request.reference_frames, "exr": request.exr,
+    options = {k: v for k, v in asdict(request).items() if k not in ("frames", "seed")}
+    return {"schema_version": layout.SCHEMA_VERSION, "slsim": __version__, "seed": request.seed, **options,
             "scene": scene.model_dump(mode="json")}
 
 
@@ -77,28 +95,94 @@ def check_dataset_dir(out: Path, scene: Scene, request: DatasetRequest) -> Path:
     return check_output_dir(Path(out), manifest=layout.MANIFEST)
 
 
+# ---------------------------------------------------------------------- segments
+#: Frames whose rover lies on the same SEGMENT_M of path share one built
+#: region of the world: the terrain tiles under the carried terrain
+#: rectangle at stations every STATION_STEP_M along the segment.
+SEGMENT_M = 2.0
+STATION_STEP_M = 0.25
+
+
+def segment_of(traverse, index: int) -> int:
+    """The segment of path frame ``index`` lies on (0 for a rover at rest)."""
+    if traverse.speed_m_per_s == 0:
+        return 0
+    return int(math.floor(traverse.speed_m_per_s * frame_time_s(traverse, index) / SEGMENT_M))
+
+
+def segment_stations(traverse, k: int) -> list[tuple[float, float, float]]:
+    """(x, y, heading_deg) of the rover at the stations of segment ``k``."""
+    from slsim.world.path import path_point
+
+    steps = [0.0] if traverse.speed_m_per_s == 0 else np.arange(0.0, SEGMENT_M + 1e-9, STATION_STEP_M)
+    out = []
+    for d in steps:
+        xy, heading = path_point(traverse, k * SEGMENT_M + float(d))
+        out.append((float(xy[0]), float(xy[1]), float(heading)))
+    return out
+
+
+def frame_chunks(traverse, todo: list[int], workers: int) -> list[list[int]]:
+    """Frames grouped by segment (a worker builds each region once), split
+    further while there are fewer than two chunks per worker."""
+    groups: dict[int, list[int]] = {}
+    for i in todo:
+        groups.setdefault(segment_of(traverse, i), []).append(i)
+    chunks = list(groups.values())
+    while len(chunks) < 2 * workers and max(map(len, chunks), default=0) > 1:
+        big = max(range(len(chunks)), key=lambda c: len(chunks[c]))
+        half = len(chunks[big]) // 2
+        chunks[big:big + 1] = [chunks[big][:half], chunks[big][half:]]
+    return chunks
+
+
 class FrameMaker:
-    """Everything a frame needs, built once: world, Mitsuba scene, rig."""
+    """Everything a frame needs, built once per process: the world builder
+    (terrain and obstacle fields with their caches), one Mitsuba scene whose
+    geometry is swapped per segment, the rig."""
 
     def __init__(self, scene: Scene, request: DatasetRequest):
-        from slsim.render.scene import RenderScene
         from slsim.rig import rig_pose
-        from slsim.world import build_world, ground_height
+        from slsim.world import WorldBuilder
 
         self.scene, self.request = scene, request
-        world = build_world(scene)
-        self.ground = ground_height(scene, world)
-        self.rs = RenderScene(scene, world)
+        self.builder = WorldBuilder(scene)
+        self.ground = self.builder.ground()
+        self.rs = None
+        self.segment: int | None = None
+        self._labels: dict[tuple[int | None, int], HazardLabel] = {}
         self.body_pose = rig_pose(scene.rig)
         tr = scene.traverse
         self.step_m = tr.speed_m_per_s / tr.frame_rate_hz
+
+    def enter(self, segment: int) -> None:
+        """Build (or swap in) the world region of ``segment``."""
+        from slsim.render.scene import RenderScene
+
+        if segment == self.segment:
+            return
+        world = self.builder.build(segment_stations(self.scene.traverse, segment))
+        if self.rs is None:
+            self.rs = RenderScene(self.scene, world)
+        else:
+            self.rs.set_world(world)
+        self.segment = segment
 
     def rover(self, index: int) -> RoverPose:
         return rover_pose(self.scene.traverse, frame_time_s(self.scene.traverse, index), self.ground)
 
     def label(self, index: int) -> HazardLabel:
         """The geometric hazard label of frame ``index`` (see
-        :mod:`slsim.pipeline.hazard`); needs no render."""
+        :mod:`slsim.pipeline.hazard`) in the current region; needs no render
+        (kept per region: neighbours' labels mark transitions)."""
+        key = (self.segment, index)
+        if key not in self._labels:
+            if len(self._labels) > 64:
+                self._labels.clear()
+            self._labels[key] = self._label(index)
+        return self._labels[key]
+
+    def _label(self, index: int) -> HazardLabel:
         from slsim.render.builder import beam_state
         from slsim.render.raycast import cast_down
         from slsim.rig import intersect_plane
@@ -107,26 +191,56 @@ class FrameMaker:
         pose, up = posed_rig(self.body_pose, rover), rover.rotation()[:, 2]
         flat = np.vstack([intersect_plane(st.origins_m[0], st.directions, rover.position_m, up)
                           for st in (beam_state(p, pose) for p in self.scene.projectors)])
-        heights, surfaces = cast_down(self.rs, swath_points(flat, rover, self.step_m), up)
+        points = swath_points(flat, rover, self.step_m)
+        heights, surfaces = cast_down(self.rs, points, up)
         h = self.scene.hazard.min_obstacle_height_m if self.scene.hazard else math.inf
-        return hazard_label(heights, surfaces, h, self.rs.bodies)
+        surface_points = points + np.nan_to_num(heights)[:, None] * up
+        return hazard_label(heights, surfaces, surface_points, h, self.rs.world.classify)
+
+    def _passes(self, rover: RoverPose, render_seed: int):
+        from slsim.render.motion import motion_blurred_passes
+        from slsim.render.passes import render_passes
+
+        plane = (rover.position_m, rover.rotation()[:, 2])
+        speed, blur = self.scene.traverse.speed_m_per_s, self.request.motion_blur_s
+        if blur and speed > 0:
+            return motion_blurred_passes(self.rs, blur, speed, self.request.motion_method, render_seed,
+                                         heading_deg=rover.heading_deg, ground_plane=plane)
+        return render_passes(self.rs, seed=render_seed, ground_plane=plane)
+
+    def truth_images(self) -> tuple[dict, dict]:
+        """Per-pixel depth and object id at the current pose, and the ids'
+        objects."""
+        from slsim.render.raycast import cast_pixels
+
+        depth, names = cast_pixels(self.rs)
+        found = sorted(set(names.ravel().tolist()) - {""})
+        ids = np.zeros(names.shape, np.float32)
+        for k, name in enumerate(found, start=1):
+            ids[names == name] = k
+        objects = {str(k): {"name": n, "category": self.rs.objects[n].category,
+                            "class": self.rs.objects[n].rock_class} for k, n in enumerate(found, start=1)}
+        return {"depth_m": depth, "object_id": ids}, objects
 
     def make(self, index: int) -> tuple[dict, dict]:
         """Render, expose and label frame ``index``: (record without files,
         {role: (writer, payload)})."""
         from slsim.camera.frames import expose_frames
-        from slsim.render.passes import render_passes
 
+        self.enter(segment_of(self.scene.traverse, index))
         rover = self.rover(index)
         self.rs.set_pose(posed_rig(self.body_pose, rover))
-        up = rover.rotation()[:, 2]
         render_seed, noise_seed = frame_seeds(self.request.seed, index)
-        passes = render_passes(self.rs, seed=render_seed, ground_plane=(rover.position_m, up))
+        passes = self._passes(rover, render_seed)
         pair = expose_frames(self.scene, passes.images, seed=noise_seed)
         mine = self.label(index)
         # An obstacle's edge: the previous or the next frame is labelled otherwise.
         transition = any(self.label(j).hazard != mine.hazard for j in (index - 1, index + 1) if j >= 0)
         sun = self.scene.environment.sun
+        dots = {}
+        for name, t in passes.dots.items():
+            objects, classes = self.rs.world.classify(t.hit_m, t.surface)
+            dots[name] = {"keypoints": layout.keypoints(t), "beams": layout.beam_records(t, objects, classes)}
         record = {
             "frame": index, "time_s": frame_time_s(self.scene.traverse, index),
             "rover": {"x_m": rover.x_m, "y_m": rover.y_m, "z_m": rover.z_m, "heading_deg": rover.heading_deg,
@@ -134,8 +248,7 @@ class FrameMaker:
             "sun": None if sun is None else {"elevation_deg": sun.elevation_deg, "azimuth_deg": sun.azimuth_deg},
             "exposure_s": pair.exposure_s,
             "hazard": mine.to_record(transition),
-            "dots": {name: {"keypoints": layout.keypoints(t), "beams": layout.beam_records(t)}
-                     for name, t in passes.dots.items()},
+            "dots": dots,
         }
         bits = self.scene.camera.sensor.adc_bits
         payload = {"frame": (write_dn_frame, (pair.laser_on.dn, bits, "PNG"))}
@@ -143,13 +256,16 @@ class FrameMaker:
             payload["reference"] = (write_dn_frame, (pair.laser_off.dn, bits, "PNG"))
         if self.request.exr:
             payload["passes"] = (write_passes_exr, (passes.images,))
+        if self.request.truth_images:
+            images, record["truth_objects"] = self.truth_images()
+            payload["truth"] = (write_passes_exr, (images,))
         return record, payload
 
 
 def write_frame(out: Path, index: int, record: dict, payload: dict, request: DatasetRequest) -> None:
     """Write one frame's files, then its record (which lists their
     checksums): all through temporary names, the record renamed last."""
-    paths = layout.frame_files(index, request.reference_frames, request.exr)
+    paths = layout.frame_files(index, request.reference_frames, request.exr, request.truth_images)
     targets = [out / paths[role] for role in payload]
     with committed_files(*targets) as temps:
         for tmp, (writer, args) in zip(temps, payload.values()):
@@ -178,11 +294,12 @@ def default_workers(frames: int) -> int:
 _MAKERS: dict[str, FrameMaker] = {}
 
 
-def make_frame_files(scene_json: str, out: str, request: DatasetRequest, index: int,
-                     threads: int | None = None) -> int:
-    """Make and write frame ``index`` (what a worker runs; everything it
-    takes is plain data, so it can run in any process). The world and the
-    Mitsuba scene are built once per process and kept."""
+def make_frame_files(scene_json: str, out: str, request: DatasetRequest, indices: list[int],
+                     threads: int | None = None) -> list[int]:
+    """Make and write frames ``indices`` (what a worker runs; everything it
+    takes is plain data, so it can run in any process), skipping frames
+    already done (a retried task). The world builder and the Mitsuba scene
+    are built once per process and kept."""
     if threads:
         import drjit as dr
 
@@ -194,22 +311,24 @@ def make_frame_files(scene_json: str, out: str, request: DatasetRequest, index: 
     if maker is None or maker.request != request:
         _MAKERS.clear()
         maker = _MAKERS[scene_json] = FrameMaker(Scene.model_validate_json(scene_json), request)
-    record, payload = maker.make(index)
-    write_frame(Path(out), index, record, payload, request)
-    return index
+    for index in indices:
+        if not layout.frame_done(Path(out), index):
+            record, payload = maker.make(index)
+            write_frame(Path(out), index, record, payload, request)
+    return list(indices)
 
 
 def _in_process(scene_json, out, request, todo):
     for i in todo:
-        yield make_frame_files(scene_json, str(out), request, i)
+        yield make_frame_files(scene_json, str(out), request, [i])
 
 
-def _on_dask(scene_json, out, request, todo, workers, scheduler):
-    """Frames as Dask tasks, on a local cluster of ``workers`` processes (one
-    Mitsuba thread each when they share this machine's cores) or on the
-    ``distributed`` scheduler at ``scheduler``. A task whose worker dies is
-    rerun elsewhere; its files are written atomically, so nothing is lost or
-    half-written."""
+def _on_dask(scene_json, out, request, chunks, workers, scheduler):
+    """Chunks of frames as Dask tasks, on a local cluster of ``workers``
+    processes (one Mitsuba thread each when they share this machine's
+    cores) or on the ``distributed`` scheduler at ``scheduler``. A task
+    whose worker dies is rerun elsewhere; its files are written
+    atomically, so nothing is lost or half-written."""
     import os
 
     from distributed import Client, LocalCluster, as_completed
@@ -221,8 +340,8 @@ def _on_dask(scene_json, out, request, todo, workers, scheduler):
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
         client = Client(cluster)
     try:
-        futures = [client.submit(make_frame_files, scene_json, str(out), request, i, threads, key=f"frame-{i}",
-                                 retries=2, pure=False) for i in todo]
+        futures = [client.submit(make_frame_files, scene_json, str(out), request, chunk, threads,
+                                 key=f"frames-{chunk[0]}-{chunk[-1]}", retries=2, pure=False) for chunk in chunks]
         for future in as_completed(futures):
             yield future.result()
     finally:
@@ -254,10 +373,13 @@ def run_dataset(scene: Scene, out: Path, request: DatasetRequest,
     if progress:
         progress(done, request.frames)
     scene_json = scene.model_dump_json()
-    frames = _on_dask(scene_json, out, request, todo, workers, scheduler) if (workers > 1 or scheduler) else \
-        _in_process(scene_json, out, request, todo)
-    for _ in frames:
-        done += 1
+    if workers > 1 or scheduler:
+        chunks = frame_chunks(scene.traverse, todo, max(workers, 2))
+        frames = _on_dask(scene_json, out, request, chunks, workers, scheduler)
+    else:
+        frames = _in_process(scene_json, out, request, todo)
+    for finished in frames:
+        done += len(finished)
         if progress:
             progress(done, request.frames)
     records = [json.loads(layout.record_path(out, i).read_text(encoding="utf-8")) for i in range(request.frames)]

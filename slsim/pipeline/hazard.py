@@ -29,9 +29,11 @@ class HazardLabel:
     hazard: bool
     max_height_m: float
     min_height_m: float
-    #: The body at the sample of largest |height| beyond the threshold, "hole"
-    #: for terrain below the plane, or None when the frame is clear.
+    #: The object at the sample of largest |height| beyond the threshold: a
+    #: rock, a pit (hole or crater), or ``terrain``; None when the frame is clear.
     obstacle: str | None
+    #: Its class: a rock class, ``hole``, ``crater``, ``depression`` (terrain
+    #: below the plane outside any pit) or ``terrain`` (terrain above it).
     obstacle_class: str | None
 
     def to_record(self, transition: bool) -> dict:
@@ -57,9 +59,11 @@ def swath_points(flat_hits_m: np.ndarray, rover: RoverPose, depth_m: float,
     return rover.position_m + body @ rot.T
 
 
-def hazard_label(heights_m: np.ndarray, surfaces: np.ndarray, threshold_m: float, bodies: dict) -> HazardLabel:
-    """Label from the sampled heights (NaN: nothing there) and the bodies
-    hit (names, with ``bodies`` mapping names to world bodies)."""
+def hazard_label(heights_m: np.ndarray, surfaces: np.ndarray, points_m: np.ndarray, threshold_m: float,
+                 classify) -> HazardLabel:
+    """Label from the sampled heights (NaN: nothing there), the objects hit
+    and the sample points; ``classify(points, names)`` -> (objects, classes)
+    names what stands there (:meth:`slsim.world.WorldModel.classify`)."""
     h = np.asarray(heights_m, float)
     ok = np.isfinite(h)
     if not ok.any():
@@ -68,8 +72,7 @@ def hazard_label(heights_m: np.ndarray, surfaces: np.ndarray, threshold_m: float
     if max(hmax, -hmin) < threshold_m:
         return HazardLabel(False, hmax, hmin, None, None)
     k = int(np.nanargmax(np.abs(np.where(ok, h, 0.0))))
-    name = str(surfaces[k])
-    body = bodies.get(name)
-    if body is not None and body.category == "rock":
-        return HazardLabel(True, hmax, hmin, name, body.rock_class)
-    return HazardLabel(True, hmax, hmin, "hole" if h[k] < 0 else name, None)
+    (obj,), (cls,) = classify(np.asarray(points_m, float)[k:k + 1], np.asarray(surfaces)[k:k + 1])
+    if cls in ("terrain", "gravel", "backstop"):
+        cls = "depression" if h[k] < 0 else "terrain"
+    return HazardLabel(True, hmax, hmin, obj, cls)

@@ -72,19 +72,12 @@ def render_scene_passes(scene: Scene, request: RenderRequest, progress=None):
     seed = scene.render.seed if request.seed is None else request.seed
     speed = scene.traverse.speed_m_per_s
     if request.motion_exposure_s and speed > 0:
-        from slsim.render.motion import render_subframes, smear_image_space, translated_pose
+        from slsim.render.motion import motion_blurred_passes
 
         if progress:
             progress(f"motion blur ({request.motion_method})")
-        if request.motion_method == "subframes":
-            return rs, render_subframes(rs, request.motion_exposure_s, speed, request.subframes, seed,
-                                        request.quality, request.spp)
-        start = rs.pose
-        rs.set_pose(translated_pose(start, speed * request.motion_exposure_s / 2))
-        pinhole = render_passes(rs, spp=request.spp, seed=seed, quality=request.quality, distort=False)
-        passes = smear_image_space(rs, pinhole, request.motion_exposure_s, speed)
-        rs.set_pose(start)
-        return rs, passes
+        return rs, motion_blurred_passes(rs, request.motion_exposure_s, speed, request.motion_method, seed,
+                                         request.subframes, request.quality, request.spp)
     return rs, render_passes(rs, spp=request.spp, seed=seed, quality=request.quality, progress=progress)
 
 

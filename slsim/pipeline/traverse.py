@@ -30,6 +30,9 @@ import numpy as np
 
 from slsim.config.models import Traverse
 from slsim.rig import RigPose
+from slsim.world.path import forward, path_point
+
+__all__ = ["RoverPose", "frame_time_s", "path_point", "posed_rig", "rover_pose"]
 
 #: Ground height z(x, y) [m] of the world at world-frame points (arrays).
 HeightFunction = Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -64,44 +67,13 @@ def frame_time_s(traverse: Traverse, frame: int) -> float:
     return frame / traverse.frame_rate_hz
 
 
-def _forward(heading_deg: float) -> np.ndarray:
-    """Unit horizontal direction of travel at ``heading_deg``."""
-    h = math.radians(heading_deg)
-    return np.array([-math.sin(h), math.cos(h)])
-
-
-def path_point(traverse: Traverse, distance_m: float) -> tuple[np.ndarray, float]:
-    """Horizontal position (x, y) [m] and heading [deg] after driving
-    ``distance_m`` along the traverse's path (beyond the last waypoint the
-    rover carries on along the last segment)."""
-    if traverse.waypoints_m:
-        points = np.vstack([[0.0, 0.0], np.asarray(traverse.waypoints_m, float)])
-        seg = np.diff(points, axis=0)
-        lengths = np.linalg.norm(seg, axis=1)
-        ends = np.cumsum(lengths)
-        k = min(int(np.searchsorted(ends, distance_m, side="right")), len(seg) - 1)
-        start = ends[k] - lengths[k]
-        direction = seg[k] / lengths[k]
-        heading = math.degrees(math.atan2(-direction[0], direction[1]))
-        return points[k] + (distance_m - start) * direction, heading
-    h0, omega = traverse.heading_deg, math.radians(traverse.turn_rate_deg_per_s)
-    if omega == 0 or traverse.speed_m_per_s == 0:
-        return distance_m * _forward(h0), h0
-    # A circular arc of radius v / omega, turning left for omega > 0.
-    radius = traverse.speed_m_per_s / omega
-    turned = distance_m / radius  # [rad]
-    f0, left0 = _forward(h0), _forward(h0 + 90.0)
-    position = radius * (math.sin(turned) * f0 + (1 - math.cos(turned)) * left0)
-    return position, h0 + math.degrees(turned)
-
-
 def rover_pose(traverse: Traverse, time_s: float, ground: HeightFunction | None = None) -> RoverPose:
     """The rover at ``time_s``: on its path, standing on ``ground`` (flat at
     z = 0 when ``None``), pitched and rolled by its wheels' heights."""
     xy, heading = path_point(traverse, traverse.speed_m_per_s * time_s)
     if ground is None:
         return RoverPose(float(xy[0]), float(xy[1]), 0.0, heading)
-    f, left = _forward(heading), _forward(heading + 90.0)
+    f, left = forward(heading), forward(heading + 90.0)
     half_l, half_t = traverse.wheelbase_m / 2, traverse.track_m / 2
     wheels = np.array([xy + half_l * f, xy - half_l * f, xy + half_t * left, xy - half_t * left])
     z_front, z_rear, z_left, z_right = np.asarray(ground(wheels[:, 0], wheels[:, 1]), float)

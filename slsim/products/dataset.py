@@ -35,7 +35,7 @@ def frame_stem(index: int) -> str:
     return f"{index:06d}"
 
 
-def frame_files(index: int, reference: bool, exr: bool) -> dict[str, str]:
+def frame_files(index: int, reference: bool, exr: bool, truth_images: bool = False) -> dict[str, str]:
     """Role -> path (relative to OUT) of one frame's files."""
     stem = frame_stem(index)
     files = {"frame": f"frames/{stem}.png"}
@@ -43,6 +43,8 @@ def frame_files(index: int, reference: bool, exr: bool) -> dict[str, str]:
         files["reference"] = f"frames/{stem}_ref.png"
     if exr:
         files["passes"] = f"frames/{stem}.exr"
+    if truth_images:
+        files["truth"] = f"frames/{stem}_truth.exr"
     return files
 
 
@@ -67,10 +69,15 @@ def keypoints(truth) -> list[list[float]]:
     return out
 
 
-def beam_records(truth) -> list[dict]:
-    """Everything the truth knows about each beam, one dict per beam."""
+def beam_records(truth, objects=None, classes=None) -> list[dict]:
+    """Everything the truth knows about each beam, one dict per beam, with
+    the ``object`` hit and its ``class`` when given (one per beam)."""
     rec = jsonable(truth.to_record())
-    return [{k: rec[k][i] for k in rec} for i in range(len(truth.hit))]
+    out = [{k: rec[k][i] for k in rec} for i in range(len(truth.hit))]
+    if objects is not None:
+        for r, o, c in zip(out, objects, classes):
+            r["object"], r["class"] = o, c
+    return out
 
 
 def frame_done(out: Path, index: int) -> bool:

@@ -281,16 +281,31 @@ class SceneDictBuilder:
         mesh = mi.Mesh(body.name, len(m.vertices), len(m.faces), has_vertex_normals=False,
                        has_vertex_texcoords=False)
         params = mi.traverse(mesh)
-        # The buffers' own types: JIT arrays, or dynamic arrays in scalar variants.
-        params["vertex_positions"] = type(params["vertex_positions"])(np.asarray(m.vertices, np.float32).ravel())
-        params["faces"] = type(params["faces"])(np.asarray(m.faces, np.uint32).ravel())
+        if body.albedo_scale is not None:
+            mesh.add_attribute("vertex_albedo_scale", 1, [0.0] * len(m.vertices))
+            params = mi.traverse(mesh)
+        for key, value in mesh_buffers(body, params).items():
+            params[key] = value
         params.update()
         albedo = body.albedo
         refl = ({"type": "uniform", "value": float(albedo)} if isinstance(albedo, (int, float)) else
                 _irregular(resolve_curve(albedo).wavelengths_nm, resolve_curve(albedo).values))
         bsdf = {"type": "slsim_photometric", "model": body.material, "reflectance": refl}
         if body.albedo_scale is not None:
-            mesh.add_attribute("vertex_albedo_scale", 1, np.asarray(body.albedo_scale, np.float32).tolist())
             bsdf["vertex_scale"] = True
         mesh.set_bsdf(mi.load_dict(bsdf))
         return mesh
+
+
+def mesh_buffers(body, params, prefix: str = "") -> dict:
+    """A body's geometry as Mitsuba buffers of the types ``params`` holds
+    (JIT arrays, or dynamic arrays in scalar variants), keyed as in a mesh's
+    own parameters: positions, faces and the optional albedo factor."""
+    key = (lambda k: f"{prefix}.{k}") if prefix else (lambda k: k)
+    m = body.mesh
+    out = {"vertex_positions": type(params[key("vertex_positions")])(np.asarray(m.vertices, np.float32).ravel()),
+           "faces": type(params[key("faces")])(np.asarray(m.faces, np.uint32).ravel())}
+    if body.albedo_scale is not None:
+        out["vertex_albedo_scale"] = type(params[key("vertex_albedo_scale")])(
+            np.asarray(body.albedo_scale, np.float32))
+    return out

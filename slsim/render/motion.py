@@ -42,34 +42,42 @@ def translated_pose(pose: RigPose, displacement_m: float, heading_deg: float = 0
 
 
 def render_subframes(rs: RenderScene, exposure_s: float, speed_m_per_s: float, subframes: int = 8,
-                     seed: int = 0, quality: str | None = None, spp: int | None = None) -> Passes:
-    """Passes integrated over the exposure by sub-frame rendering."""
+                     seed: int = 0, quality: str | None = None, spp: int | None = None,
+                     heading_deg: float = 0.0, ground_plane=None) -> Passes:
+    """Passes integrated over the exposure by sub-frame rendering, the
+    exposure starting at ``rs``'s current pose and the rover driving along
+    ``heading_deg`` (see :func:`translated_pose`); ``ground_plane`` as in
+    :func:`~slsim.render.passes.render_passes`."""
     start = rs.pose
     total: dict[str, np.ndarray] = {}
     try:
         for k in range(subframes):
-            rs.set_pose(translated_pose(start, speed_m_per_s * exposure_s * (k + 0.5) / subframes))
-            p = render_passes(rs, spp=spp, seed=seed * 997 + k, quality=quality)
+            rs.set_pose(translated_pose(start, speed_m_per_s * exposure_s * (k + 0.5) / subframes, heading_deg))
+            p = render_passes(rs, spp=spp, seed=seed * 997 + k, quality=quality, ground_plane=ground_plane)
             for name, img in p.images.items():
                 total[name] = total.get(name, 0.0) + img.astype(np.float64) / subframes
     finally:
         rs.set_pose(start)
-    rs.set_pose(translated_pose(start, speed_m_per_s * exposure_s / 2))
-    dots = cast_all_dots(rs)  # at mid-exposure
+    rs.set_pose(translated_pose(start, speed_m_per_s * exposure_s / 2, heading_deg))
+    dots = cast_all_dots(rs, ground_plane)  # at mid-exposure
     rs.set_pose(start)
     return Passes({k: v.astype(np.float32) for k, v in total.items()}, dots)
 
 
-def ground_flow_px(rs: RenderScene, displacement_m: float) -> np.ndarray:
+def ground_flow_px(rs: RenderScene, displacement_m: float, heading_deg: float = 0.0,
+                   ground_plane=None) -> np.ndarray:
     """Image motion (du, dv) over the exposure of the ground-plane point seen
     at each pixel centre from the current (mid-exposure) pose, when the rig
-    moves ``displacement_m`` forward, centred on mid-exposure; (H, W, 2)."""
+    moves ``displacement_m`` along ``heading_deg``, centred on
+    mid-exposure; (H, W, 2). The ground plane is ``ground_plane`` (point,
+    normal) or the scene's terrain plane."""
     cfg, camera = rs.cfg, rs.camera
+    p0, normal = ground_plane if ground_plane is not None else (central_ground_point(cfg.rig), cfg.terrain.normal)
     d = camera.pixel_rays().reshape(-1, 3) @ rs.pose.camera_to_rover.T
-    pts = intersect_plane(rs.pose.camera_position_m, d, central_ground_point(cfg.rig), cfg.terrain.normal)
+    pts = intersect_plane(rs.pose.camera_position_m, d, p0, normal)
     px = lambda pose: camera.project((pts - pose.camera_position_m) @ pose.camera_to_rover)  # noqa: E731
-    flow = (px(translated_pose(rs.pose, displacement_m / 2))
-            - px(translated_pose(rs.pose, -displacement_m / 2)))
+    flow = (px(translated_pose(rs.pose, displacement_m / 2, heading_deg))
+            - px(translated_pose(rs.pose, -displacement_m / 2, heading_deg)))
     return np.nan_to_num(flow).reshape(rs.height, rs.width, 2)
 
 
@@ -85,18 +93,20 @@ def _smear(image: np.ndarray, flow: np.ndarray, steps: int) -> np.ndarray:
 
 
 def smear_image_space(rs: RenderScene, passes: Passes, exposure_s: float, speed_m_per_s: float,
-                      steps: int = 16) -> Passes:
+                      steps: int = 16, heading_deg: float = 0.0, ground_plane=None) -> Passes:
     """Blur pinhole passes (``render_passes(..., distort=False)``) rendered
     at ``rs``'s current pose, taken as mid-exposure (see module doc); the
-    lens distortion is applied after the smear, as the optics would."""
+    lens distortion is applied after the smear, as the optics would. The
+    rover drives along ``heading_deg`` over ``ground_plane`` (default: the
+    scene's terrain plane)."""
     disp = speed_m_per_s * exposure_s
-    flow_ground = ground_flow_px(rs, disp)
+    flow_ground = ground_flow_px(rs, disp, heading_deg, ground_plane)
     mid = rs.pose
     try:
-        rs.set_pose(translated_pose(mid, -disp / 2))
-        start_dots = cast_all_dots(rs)
-        rs.set_pose(translated_pose(mid, disp / 2))
-        end_dots = cast_all_dots(rs)
+        rs.set_pose(translated_pose(mid, -disp / 2, heading_deg))
+        start_dots = cast_all_dots(rs, ground_plane)
+        rs.set_pose(translated_pose(mid, disp / 2, heading_deg))
+        end_dots = cast_all_dots(rs, ground_plane)
     finally:
         rs.set_pose(mid)
     out: dict[str, np.ndarray] = {}
@@ -124,3 +134,23 @@ def smear_image_space(rs: RenderScene, passes: Passes, exposure_s: float, speed_
             blurred[ya:yb, xa:xb] += _smear(tile, flow, steps)
         out[name] = blurred
     return Passes({k: apply_distortion(v, rs.camera) for k, v in out.items()}, passes.dots)
+
+
+def motion_blurred_passes(rs: RenderScene, exposure_s: float, speed_m_per_s: float, method: str = "subframes",
+                          seed: int = 0, subframes: int = 8, quality: str | None = None, spp: int | None = None,
+                          heading_deg: float = 0.0, ground_plane=None) -> Passes:
+    """Passes of an exposure of ``exposure_s`` starting at ``rs``'s pose while
+    the rover drives at ``speed_m_per_s`` along ``heading_deg``, by
+    ``method`` ``subframes`` (exact) or ``image`` (the smear; module doc);
+    ``rs`` keeps its pose."""
+    if method == "subframes":
+        return render_subframes(rs, exposure_s, speed_m_per_s, subframes, seed, quality, spp, heading_deg,
+                                ground_plane)
+    start = rs.pose
+    try:
+        rs.set_pose(translated_pose(start, speed_m_per_s * exposure_s / 2, heading_deg))
+        pinhole = render_passes(rs, spp=spp, seed=seed, quality=quality, distort=False, ground_plane=ground_plane)
+        return smear_image_space(rs, pinhole, exposure_s, speed_m_per_s, heading_deg=heading_deg,
+                                 ground_plane=ground_plane)
+    finally:
+        rs.set_pose(start)

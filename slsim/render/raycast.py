@@ -14,26 +14,30 @@ from slsim.config.models import Projector
 from slsim.products.truth import DotTruth
 
 
-def _intersect(scene, origins: np.ndarray, directions: np.ndarray):
-    """First hits of rays: (valid, distance, id of the shape hit or "")."""
+def _intersect(render_scene, origins: np.ndarray, directions: np.ndarray):
+    """First hits of rays: (valid, distance, name of the object hit or "")."""
     import drjit as dr
     import mitsuba as mi
 
+    scene = render_scene.scene
     if not dr.is_jit_v(mi.Float):  # scalar variants trace one ray at a time
         hits = [scene.ray_intersect(mi.Ray3f(mi.Point3f(*map(float, o)), mi.Vector3f(*map(float, d))))
                 for o, d in zip(origins, directions)]
         valid = np.array([bool(h.is_valid()) for h in hits])
         ids = np.array([h.shape.id() if ok else "" for h, ok in zip(hits, valid)], dtype=object)
-        return valid, np.where(valid, [float(h.t) for h in hits], np.nan), ids
-    ray = mi.Ray3f(mi.Point3f(*[mi.Float(origins[:, i].astype(np.float32)) for i in range(3)]),
-                   mi.Vector3f(*[mi.Float(directions[:, i].astype(np.float32)) for i in range(3)]))
-    si = scene.ray_intersect(ray)
-    t = np.array(si.t, dtype=np.float64)
-    valid = np.array(si.is_valid(), dtype=bool)
-    ids = np.full(len(origins), "", dtype=object)
-    for shape in scene.shapes():
-        ids[np.array(si.shape == mi.ShapePtr(shape), dtype=bool) & valid] = shape.id()
-    return valid, np.where(valid, t, np.nan), ids
+        prims = np.array([int(h.prim_index) if ok else 0 for h, ok in zip(hits, valid)])
+        t = np.where(valid, [float(h.t) for h in hits], np.nan)
+    else:
+        ray = mi.Ray3f(mi.Point3f(*[mi.Float(origins[:, i].astype(np.float32)) for i in range(3)]),
+                       mi.Vector3f(*[mi.Float(directions[:, i].astype(np.float32)) for i in range(3)]))
+        si = scene.ray_intersect(ray)
+        valid = np.array(si.is_valid(), dtype=bool)
+        t = np.where(valid, np.array(si.t, dtype=np.float64), np.nan)
+        prims = np.array(si.prim_index, dtype=np.int64)
+        ids = np.full(len(origins), "", dtype=object)
+        for shape in scene.shapes():
+            ids[np.array(si.shape == mi.ShapePtr(shape), dtype=bool) & valid] = shape.id()
+    return valid, t, render_scene.surface_names(ids, prims)
 
 
 def visibility_class(hit: np.ndarray, in_image: np.ndarray, unoccluded: np.ndarray) -> np.ndarray:
@@ -71,7 +75,7 @@ def cast_dots(render_scene, projector: Projector, ground_plane: tuple[np.ndarray
     rs = render_scene
     p0, normal = terrain_plane(rs.cfg) if ground_plane is None else ground_plane
     st = beam_state(projector, rs.pose)
-    hit, t, surface = _intersect(rs.scene, st.origins_m, st.directions)
+    hit, t, surface = _intersect(rs, st.origins_m, st.directions)
     # Refine in double precision: one step along the float32 hit distance is
     # already exact to ~1e-7 m; the hit point is taken in float64.
     points = st.origins_m + t[:, None] * st.directions
@@ -86,7 +90,7 @@ def cast_dots(render_scene, projector: Projector, ground_plane: tuple[np.ndarray
     dist = np.linalg.norm(to_pt, axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
         dirs = to_pt / dist[:, None]
-    seen_ok, seen_t, _ = _intersect(rs.scene, np.repeat(cam[None], len(points), 0), np.nan_to_num(dirs))
+    seen_ok, seen_t, _ = _intersect(rs, np.repeat(cam[None], len(points), 0), np.nan_to_num(dirs))
     unoccluded = seen_ok & (np.abs(seen_t - dist) < 1e-4 * np.maximum(dist, 1.0) + 2e-5)
     inside = (uv[:, 0] >= 0) & (uv[:, 0] < camera.width_px) & (uv[:, 1] >= 0) & (uv[:, 1] < camera.height_px)
     in_front = (to_pt @ rs.pose.camera_to_rover[:, 2]) > 0
@@ -108,5 +112,24 @@ def cast_down(render_scene, points_m: np.ndarray, up: np.ndarray, above_m: float
     name of the body hit, "" for none)."""
     up = np.asarray(up, float) / np.linalg.norm(up)
     origins = np.asarray(points_m, float) + above_m * up
-    hit, t, surface = _intersect(render_scene.scene, origins, np.repeat(-up[None], len(origins), 0))
+    hit, t, surface = _intersect(render_scene, origins, np.repeat(-up[None], len(origins), 0))
     return np.where(hit, above_m - t, np.nan), surface
+
+
+def cast_pixels(render_scene) -> tuple[np.ndarray, np.ndarray]:
+    """Per-pixel truth at the scene's current pose, by one ray through each
+    pixel centre of the (distorted) image: (depth [m], (H, W) float32 --
+    the camera-frame z of the first surface seen, NaN where the ray meets
+    nothing; names of the objects seen, (H, W), "" for none)."""
+    rs = render_scene
+    camera = rs.camera
+    u, v = camera.pixel_centres()
+    pinhole = camera.undistort(np.stack([u, v], axis=-1).reshape(-1, 2))
+    x, y = camera.normalised(pinhole[:, 0], pinhole[:, 1])
+    along = np.column_stack([x, y, np.ones_like(x)])
+    norm = np.linalg.norm(along, axis=1)
+    directions = (along / norm[:, None]) @ rs.pose.camera_to_rover.T
+    origins = np.broadcast_to(rs.pose.camera_position_m, directions.shape)
+    hit, t, names = _intersect(rs, np.ascontiguousarray(origins), directions)
+    depth = np.where(hit, t / norm, np.nan).astype(np.float32)
+    return depth.reshape(camera.height_px, camera.width_px), names.reshape(camera.height_px, camera.width_px)

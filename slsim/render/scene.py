@@ -73,12 +73,12 @@ class RenderScene:
         self.pose = rig_pose(scene.rig)
         self.sun_direction_rover = sun_direction(scene.environment.sun)
         self.projectors = {projector_pass_name(p): p for p in scene.projectors}
-        #: The world's bodies by name (what a ray cast's ``surface`` names).
-        self.bodies = {b.name: b for b in world.bodies}
+        self._adopt(world)
         d, self.layout = SceneDictBuilder(scene, self.camera, self.grid, self.pose, self.dot_windows).build(
             world, self.sun_direction_rover)
         self.groups = self.layout.groups
         self.scene = mi.load_dict(d)
+        self.world_names = [b.name for b in world.bodies]
         self.params = mi.traverse(self.scene)
         self._sensors = {sen.id(): sen for sen in self.scene.sensors()}
         self._emitters = {e.id(): e for e in self.scene.emitters()}
@@ -91,6 +91,45 @@ class RenderScene:
             for hide in (True, False)
         }
         self._active: str | None = None
+
+    # ------------------------------------------------------------------ world
+    def _adopt(self, world: WorldModel) -> None:
+        #: The world rendered now; its objects by name (what ray casts name).
+        self.world = world
+        self.objects = world.objects()
+        #: Merged bodies: (first faces, part names) to name a hit by its face.
+        self._parts = {b.name: (np.array([p.first_face for p in b.parts]), [p.name for p in b.parts])
+                       for b in world.bodies if b.parts is not None}
+
+    def set_world(self, world: WorldModel) -> None:
+        """Swap in the world of another region (the same bodies by name, new
+        meshes): the geometry buffers are rewritten and the acceleration
+        structure rebuilt, without recompiling any kernel."""
+        from slsim.render.builder import mesh_buffers
+
+        names = sorted(b.name for b in world.bodies)
+        if names != sorted(self.world_names):
+            raise ValueError(f"set_world: the bodies differ ({names} vs {sorted(self.world_names)})")
+        for body in world.bodies:
+            for key, value in mesh_buffers(body, self.params, body.name).items():
+                self.params[f"{body.name}.{key}"] = value
+        self.params.update()
+        self._adopt(world)
+
+    def surface_names(self, shape_ids: np.ndarray, prims: np.ndarray) -> np.ndarray:
+        """Names of the objects hit: shape ids, or for merged bodies the part
+        whose face range holds the primitive."""
+        out = np.asarray(shape_ids, dtype=object).copy()
+        for body, (firsts, names) in self._parts.items():
+            sel = out == body
+            if not sel.any():
+                continue
+            if not names:
+                out[sel] = ""
+                continue
+            k = np.searchsorted(firsts, np.asarray(prims)[sel], side="right") - 1
+            out[sel] = np.array(names, dtype=object)[np.clip(k, 0, None)]
+        return out
 
     # ------------------------------------------------------------------ state
     def sensor(self, group: str, kind: str = "frame"):

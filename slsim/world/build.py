@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 import trimesh
@@ -11,8 +12,9 @@ import trimesh
 from slsim.config.models import Scene, SpectrumRef
 from slsim.rig import central_ground_point
 from slsim.world import targets
-from slsim.world.heightfield import (Heightfield, add_craters, add_gravel, add_pit, fbm_surface,
-                                     power_law_sizes)
+from slsim.world.field import Pit, TerrainField
+from slsim.world.heightfield import grid_mesh
+from slsim.world.obstacles import ROCK_BURIAL, Obstacle, ObstacleField
 from slsim.world.rocks import make_rock
 
 #: Half-size of the flat ground used when a scene has no terrain mesh, and
@@ -22,11 +24,24 @@ FLAT_GROUND_HALF_SIZE_M = 50.0
 #: catches the rare camera ray that slips between two triangles of a large
 #: mesh, and shows flat ground beyond the terrain patch.
 BACKSTOP_DEPTH_M = 0.05
+#: On the flat-world route, obstacle rocks within this of the rover's
+#: stations are built [m].
+FLAT_VIEW_REACH_M = 6.0
+
+
+@dataclass(frozen=True)
+class Part:
+    """One object inside a merged body: its faces start at ``first_face``."""
+
+    name: str
+    category: str
+    rock_class: str | None
+    first_face: int
 
 
 @dataclass
 class Body:
-    """A closed or open mesh with one material, in rover coordinates."""
+    """A closed or open mesh with one material, in world coordinates."""
 
     name: str
     mesh: trimesh.Trimesh
@@ -38,16 +53,81 @@ class Body:
     #: ``rock`` or ``target``; rocks also carry their seed 000 Fig. 10 class.
     category: str = "terrain"
     rock_class: str | None = None
+    #: Objects merged into this body (the rock field and obstacle rocks of a
+    #: region share one mesh), by face range; None: the body is one object.
+    parts: list[Part] | None = None
+
+
+@dataclass(frozen=True)
+class ObjectInfo:
+    category: str
+    rock_class: str | None = None
 
 
 @dataclass
 class WorldModel:
+    """The bodies of one region of the world and what labels need to know
+    about them."""
+
     bodies: list[Body] = field(default_factory=list)
-    heightfield: Heightfield | None = None
+    #: z(x, y) [m] of the ground (None for PIXL targets).
+    ground: Callable | None = None
+    #: Negative obstacles reaching the region (scene holes, obstacle pits).
+    pits: list[Pit] = field(default_factory=list)
+    terrain: TerrainField | None = None
+
+    def objects(self) -> dict[str, ObjectInfo]:
+        """Every object a ray can hit, by name (merged parts included)."""
+        out = {}
+        for b in self.bodies:
+            for part in (b.parts or []):
+                out[part.name] = ObjectInfo(part.category, part.rock_class)
+            if not b.parts:
+                out[b.name] = ObjectInfo(b.category, b.rock_class)
+        return out
+
+    def classify(self, points_m: np.ndarray, names: np.ndarray) -> tuple[list[str], list[str | None]]:
+        """(object, class) of surface points hit on the named objects: a
+        rock's class; ``hole`` or ``crater`` (object: the pit) for terrain
+        inside a negative obstacle; ``gravel`` for terrain on a pebble;
+        ``terrain``, ``backstop`` or ``target`` otherwise; (``""``, None)
+        where nothing was hit."""
+        info = self.objects()
+        objects, classes = [], []
+        for p, name in zip(np.asarray(points_m, float), names):
+            name = str(name)
+            o = info.get(name)
+            if o is None:
+                objects.append("")
+                classes.append(None)
+                continue
+            if o.category == "rock":
+                objects.append(name)
+                classes.append(o.rock_class)
+                continue
+            pit = self.pit_at(p) if o.category == "terrain" else None
+            if pit is not None:
+                objects.append(pit.name)
+                classes.append(pit.kind)
+            elif o.category == "terrain" and self.terrain is not None and bool(self.terrain.gravel_at(p[0], p[1])[0]):
+                objects.append(name)
+                classes.append("gravel")
+            else:
+                objects.append(name)
+                classes.append(o.category)
+        return objects, classes
+
+    def pit_at(self, point_m) -> Pit | None:
+        """The negative obstacle whose floor holds the point (a hole's
+        diameter, a crater's rim-to-rim diameter), if any."""
+        for pit in self.pits:
+            if math.hypot(point_m[0] - pit.x_m, point_m[1] - pit.y_m) < pit.diameter_m / 2:
+                return pit
+        return None
 
 
 def _rng(scene: Scene, stream: int) -> np.random.Generator:
-    """Independent, reproducible streams per generator (terrain, rocks ...)."""
+    """Independent, reproducible streams per generator."""
     return np.random.default_rng([scene.world.seed, stream])
 
 
@@ -56,49 +136,65 @@ def _plane_height(scene: Scene):
     return lambda x, y: p0[2] - (n[0] * (x - p0[0]) + n[1] * (y - p0[1])) / n[2]
 
 
-def _terrain(scene: Scene) -> tuple[Body, Heightfield | None]:
-    surf = scene.terrain.surface
+#: Where the rover stands when a world is built for a single pose: the
+#: origin of the world frame, heading 0 (x, y [m], heading [deg]).
+ORIGIN_STATION = (0.0, 0.0, 0.0)
+
+
+def carried_rectangle(scene: Scene, station: tuple[float, float, float]) -> np.ndarray:
+    """Corners (4, 2) of the ``terrain_mesh`` rectangle (rover frame) carried
+    to a rover at ``station`` = (x, y, heading_deg)."""
     tm = scene.world.terrain_mesh
-    height = _plane_height(scene)
-    if tm is None:
-        p0, h = central_ground_point(scene.rig), FLAT_GROUND_HALF_SIZE_M
-        xs, ys = np.array([p0[0] - h, p0[0] + h]), np.array([p0[1] - h, p0[1] + h])
-        X, Y = np.meshgrid(xs, ys)
-        hf = Heightfield(xs, ys, height(X, Y), np.ones((2, 2)))
-        return Body("terrain", hf.to_mesh(), surf.material, surf.albedo), None
-    nx = int(round(tm.size_x_m / tm.grid_spacing_m)) + 1
-    ny = int(round(tm.size_y_m / tm.grid_spacing_m)) + 1
-    x = np.linspace(-tm.size_x_m / 2, tm.size_x_m / 2, nx)
-    y = np.linspace(tm.centre_y_m - tm.size_y_m / 2, tm.centre_y_m + tm.size_y_m / 2, ny)
-    X, Y = np.meshgrid(x, y)
-    rng = _rng(scene, 1)
-    z = height(X, Y) + fbm_surface((ny, nx), tm.grid_spacing_m, tm.rms_height_m, tm.hurst, rng)
-    hf = Heightfield(x, y, z, np.ones_like(z))
-    c = tm.craters
-    if c.density_per_m2 > 0:
-        d = power_law_sizes(rng, c.density_per_m2, tm.size_x_m * tm.size_y_m, c.min_diameter_m,
-                            c.max_diameter_m, c.sfd_exponent)
-        centres = np.column_stack([rng.uniform(x[0], x[-1], len(d)), rng.uniform(y[0], y[-1], len(d))])
-        add_craters(hf, centres, d, c.depth_to_diameter, c.rim_height_to_diameter)
-    for hole in scene.world.holes:
-        add_pit(hf, *hole.position_m, hole.diameter_m, hole.depth_m)
-    g = tm.gravel
-    if g.pebbles_per_m2 > 0:
-        add_gravel(hf, _rng(scene, 2), g.pebbles_per_m2, g.diameter_m, g.height_m, g.albedo_log_sigma)
-    return Body("terrain", hf.to_mesh(), surf.material, surf.albedo, hf.albedo_scale.ravel()), hf
+    hx, y0, y1 = tm.size_x_m / 2, tm.centre_y_m - tm.size_y_m / 2, tm.centre_y_m + tm.size_y_m / 2
+    local = np.array([[-hx, y0], [hx, y0], [hx, y1], [-hx, y1]])
+    h = math.radians(station[2])
+    rot = np.array([[math.cos(h), -math.sin(h)], [math.sin(h), math.cos(h)]])
+    return local @ rot.T + np.asarray(station[:2])
 
 
-def _backstop(scene: Scene, hf: Heightfield) -> Body:
+def region_tiles(terrain: TerrainField, scene: Scene, stations) -> list[tuple[int, int]]:
+    """Tiles that touch the carried rectangle at any of ``stations``, sorted
+    (separating-axis test of each tile square against each rectangle)."""
+    t = terrain.tile_m
+    found = set()
+    for st in stations:
+        corners = carried_rectangle(scene, st)
+        i0, j0 = np.floor(corners.min(axis=0) / t).astype(int)
+        i1, j1 = np.floor(corners.max(axis=0) / t).astype(int)
+        I, J = np.meshgrid(np.arange(i0, i1 + 1), np.arange(j0, j1 + 1))
+        I, J = I.ravel(), J.ravel()
+        squares = np.stack([np.column_stack([I + a, J + b]) * t for a, b in ((0, 0), (1, 0), (1, 1), (0, 1))], 1)
+        keep = np.ones(len(I), bool)
+        for axis in (corners[1] - corners[0], corners[3] - corners[0]):
+            axis = axis / np.linalg.norm(axis)
+            rect = corners @ axis
+            proj = squares @ axis
+            keep &= (proj.max(axis=1) >= rect.min()) & (proj.min(axis=1) <= rect.max())
+        found.update(zip(I[keep].tolist(), J[keep].tolist()))
+    return sorted(found, key=lambda ij: (ij[1], ij[0]))
+
+
+def _tiles_body(scene: Scene, terrain: TerrainField, tiles) -> Body:
     surf = scene.terrain.surface
-    p0, h = central_ground_point(scene.rig), FLAT_GROUND_HALF_SIZE_M
-    xs, ys = np.array([p0[0] - h, p0[0] + h]), np.array([p0[1] - h, p0[1] + h])
+    n = terrain.tile_cells
+    per_tile = (n + 1) ** 2
+    template = grid_mesh(*np.meshgrid(np.arange(n + 1.0), np.arange(n + 1.0)), np.zeros((n + 1, n + 1))).faces
+    verts, scales = [], []
+    for i, j in tiles:
+        tile = terrain.tile(i, j)
+        X, Y = np.meshgrid(tile.x_m, tile.y_m)
+        verts.append(np.column_stack([X.ravel(), Y.ravel(), tile.z_m.ravel()]))
+        scales.append(tile.albedo_scale.ravel())
+    faces = (template[None] + per_tile * np.arange(len(tiles))[:, None, None]).reshape(-1, 3)
+    mesh = trimesh.Trimesh(np.vstack(verts), faces, process=False)
+    return Body("terrain", mesh, surf.material, surf.albedo, np.concatenate(scales))
+
+
+def _flat_body(scene: Scene, name: str, centre_xy, height, drop: float = 0.0, category: str = "terrain") -> Body:
+    surf, h = scene.terrain.surface, FLAT_GROUND_HALF_SIZE_M
+    xs, ys = np.array([centre_xy[0] - h, centre_xy[0] + h]), np.array([centre_xy[1] - h, centre_xy[1] + h])
     X, Y = np.meshgrid(xs, ys)
-    plane = _plane_height(scene)
-    # Lowest point of the terrain relative to its mean plane (not the lowest
-    # height minus the plane's lowest height, which differ on a slope).
-    drop = np.min(hf.z_m - plane(*np.meshgrid(hf.x_m, hf.y_m)))
-    plane = Heightfield(xs, ys, plane(X, Y) + drop - BACKSTOP_DEPTH_M, np.ones((2, 2)))
-    return Body("backstop", plane.to_mesh(), surf.material, surf.albedo, category="backstop")
+    return Body(name, grid_mesh(X, Y, height(X, Y) + drop), surf.material, surf.albedo, category=category)
 
 
 def _place(meshes: list[trimesh.Trimesh], x: float, y: float, ground_z: float, yaw_deg: float,
@@ -111,30 +207,41 @@ def _place(meshes: list[trimesh.Trimesh], x: float, y: float, ground_z: float, y
     return rock
 
 
-def _rocks(scene: Scene, hf: Heightfield | None) -> list[Body]:
-    height = hf.height_at if hf is not None else _plane_height(scene)
+def _placed_rocks(scene: Scene, height) -> list[Body]:
     surf_material = scene.terrain.surface.material
     bodies = []
-    rng = _rng(scene, 3)
     for i, r in enumerate(scene.world.rocks):
         meshes = make_rock(r.rock_class, np.random.default_rng([scene.world.seed, 100 + i]), r.size_m)
         x, y = r.position_m
         bodies.append(Body(f"rock_{i}", _place(meshes, x, y, float(height(x, y)), r.yaw_deg, r.burial),
                            surf_material, r.albedo, category="rock", rock_class=r.rock_class))
-    field_cfg = scene.world.rock_field
-    tm = scene.world.terrain_mesh
-    if field_cfg.density_per_m2 > 0 and tm is not None:
-        sizes = power_law_sizes(rng, field_cfg.density_per_m2, tm.size_x_m * tm.size_y_m,
-                                field_cfg.min_size_m, field_cfg.max_size_m, field_cfg.sfd_exponent)
-        for j, size in enumerate(sizes):
-            x = rng.uniform(-tm.size_x_m / 2, tm.size_x_m / 2)
-            y = rng.uniform(tm.centre_y_m - tm.size_y_m / 2, tm.centre_y_m + tm.size_y_m / 2)
-            cls = field_cfg.classes[int(rng.integers(len(field_cfg.classes)))]
-            albedo = float(rng.uniform(*field_cfg.albedo_range))
-            meshes = make_rock(cls, rng, float(size))
-            rock = _place(meshes, x, y, float(height(x, y)), float(rng.uniform(0, 360)), 0.2)
-            bodies.append(Body(f"field_rock_{j}", rock, surf_material, albedo, category="rock", rock_class=cls))
     return bodies
+
+
+def _obstacle_rock(o: Obstacle, height) -> trimesh.Trimesh:
+    meshes = make_rock(o.kind, np.random.default_rng(list(o.shape_seed)), 1.0)
+    unit = trimesh.util.concatenate(meshes)
+    scale = o.height_m / (unit.bounds[1][2] * (1 - ROCK_BURIAL))
+    for m in meshes:
+        m.apply_scale(scale)
+    return _place(meshes, o.x_m, o.y_m, float(height(o.x_m, o.y_m)), o.yaw_deg, ROCK_BURIAL)
+
+
+def _merged_rocks(scene: Scene, rocks: list[tuple[str, str, trimesh.Trimesh, float]], centre_xy) -> Body:
+    """The region's random rocks as one body, albedo per vertex (so a new
+    region only rewrites buffers); a speck far below when there are none."""
+    parts, meshes, scales, faces = [], [], [], 0
+    for name, rock_class, mesh, albedo in rocks:
+        parts.append(Part(name, "rock", rock_class, faces))
+        meshes.append(mesh)
+        scales.append(np.full(len(mesh.vertices), albedo))
+        faces += len(mesh.faces)
+    if not meshes:
+        speck = np.array([[0, 0, 0], [1e-3, 0, 0], [0, 1e-3, 0]]) + [centre_xy[0], centre_xy[1], -1e3]
+        meshes, scales = [trimesh.Trimesh(speck, [[0, 1, 2]], process=False)], [np.ones(3)]
+    mesh = trimesh.util.concatenate(meshes) if len(meshes) > 1 else meshes[0]
+    return Body("rocks", mesh, scene.terrain.surface.material, 1.0, np.concatenate(scales), category="rock",
+                parts=parts)
 
 
 def _pixl_target(scene: Scene) -> list[Body]:
@@ -159,18 +266,75 @@ def _pixl_target(scene: Scene) -> list[Body]:
 
 
 def ground_height(scene: Scene, world: WorldModel):
-    """z(x, y) [m] of the ground the rover stands on: the terrain heightfield
-    (gravel included; extrapolated linearly outside it) or, on the flat-world
-    route, the terrain plane. PIXL targets have no ground to drive on."""
-    if world.heightfield is not None:
-        return world.heightfield.height_at
-    return _plane_height(scene)
+    """z(x, y) [m] of the ground the rover stands on (see :class:`WorldModel`)."""
+    return world.ground if world.ground is not None else _plane_height(scene)
 
 
-def build_world(scene: Scene) -> WorldModel:
-    """Build every body of the scene's world, deterministically from its seed."""
-    if scene.world.target is not None:
-        return WorldModel(_pixl_target(scene))
-    terrain, hf = _terrain(scene)
-    backstop = [] if hf is None else [_backstop(scene, hf)]
-    return WorldModel([terrain] + backstop + _rocks(scene, hf), hf)
+class WorldBuilder:
+    """Builds the world of any region of a scene, keeping the terrain and
+    obstacle fields (and their caches) between regions."""
+
+    def __init__(self, scene: Scene):
+        self.scene = scene
+        w = scene.world
+        self.obstacles = ObstacleField(scene) if w.obstacles is not None else None
+        pits = self.obstacles.pits if self.obstacles is not None else None
+        self.terrain = TerrainField(scene, pits) if w.terrain_mesh is not None else None
+
+    def ground(self):
+        return self.terrain.height_at if self.terrain is not None else _plane_height(self.scene)
+
+    def build(self, stations=(ORIGIN_STATION,)) -> WorldModel:
+        """The world around a rover at ``stations`` ((x, y, heading_deg)
+        each): the terrain tiles under their carried rectangles (or a flat
+        plane), the rocks standing on them, and a backstop."""
+        scene = self.scene
+        if scene.world.target is not None:
+            return WorldModel(_pixl_target(scene))
+        stations = [tuple(map(float, s)) for s in stations]
+        centre = np.mean([s[:2] for s in stations], axis=0)
+        height, plane = self.ground(), _plane_height(scene)
+        bodies, rocks = [], []
+        if self.terrain is not None:
+            tiles = region_tiles(self.terrain, scene, stations)
+            terrain = _tiles_body(scene, self.terrain, tiles)
+            v = terrain.mesh.vertices
+            # Lowest point of the terrain relative to its mean plane (not the
+            # lowest height minus the plane's lowest, which differ on a slope).
+            drop = float(np.min(v[:, 2] - plane(v[:, 0], v[:, 1])))
+            bodies += [terrain, _flat_body(scene, "backstop", centre, plane, drop - BACKSTOP_DEPTH_M, "backstop")]
+            for i, j in tiles:
+                for r in self.terrain.field_rocks(i, j):
+                    meshes = make_rock(r.rock_class, np.random.default_rng(list(r.shape_seed)),
+                                       r.size_m)
+                    rocks.append((r.name, r.rock_class, _place(meshes, r.x_m, r.y_m, float(height(r.x_m, r.y_m)),
+                                                                r.yaw_deg, 0.2), r.albedo))
+            lo = np.array([self.terrain.tile_bounds(i, j)[::2] for i, j in tiles]).min(axis=0)
+            hi = np.array([self.terrain.tile_bounds(i, j)[1::2] for i, j in tiles]).max(axis=0)
+        else:
+            bodies.append(_flat_body(scene, "terrain", centre, plane))
+            corners = np.vstack([carried_rectangle_or_point(scene, s) for s in stations])
+            lo, hi = corners.min(axis=0), corners.max(axis=0)
+        pits = self.terrain.pits_near(lo[0], hi[0], lo[1], hi[1]) if self.terrain is not None else []
+        if self.obstacles is not None:
+            for o in self.obstacles.near(lo[0], hi[0], lo[1], hi[1]):
+                if o.is_rock and lo[0] <= o.x_m <= hi[0] and lo[1] <= o.y_m <= hi[1]:
+                    rocks.append((o.name, o.kind, _obstacle_rock(o, height), o.albedo))
+        bodies.append(_merged_rocks(scene, rocks, centre))
+        bodies += _placed_rocks(scene, height)
+        return WorldModel(bodies, height, pits, self.terrain)
+
+
+def carried_rectangle_or_point(scene: Scene, station) -> np.ndarray:
+    """The carried rectangle, or on the flat-world route (no rectangle) the
+    view's reach around the station."""
+    if scene.world.terrain_mesh is not None:
+        return carried_rectangle(scene, station)
+    reach = FLAT_VIEW_REACH_M
+    return np.asarray(station[:2]) + np.array([[-reach, -reach], [reach, reach]])
+
+
+def build_world(scene: Scene, stations=(ORIGIN_STATION,)) -> WorldModel:
+    """Build the scene's world around a rover at ``stations`` (by default
+    the origin of frame 0), deterministically from its seed."""
+    return WorldBuilder(scene).build(stations)
