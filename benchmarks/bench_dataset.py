@@ -1,84 +1,115 @@
-"""Labelled frames: a dataset frame (rover pose, truth, hazard label,
-render, laser-on/off frames, PNGs and record written) against the bare
-pipeline it builds on (the same pose, ``render_passes`` and
-``expose_frames``, nothing labelled or written); and 2 Dask workers
-against 1 process on the same night set (scaling efficiency)."""
+"""Labelled frames per condition (night, lunar day, Earth day), full
+1292x964 frames on this machine:
+
+* ``dataset.frame.*``: 20 consecutive labelled frames in one process --
+  rover pose, world segments swapped in as the rover drives, truth, hazard
+  label, render, laser-on/off frames, PNGs and records written -- against
+  the bare pipeline of the same frames (``render_passes`` then
+  ``expose_frames`` at the same poses: nothing built, labelled or written).
+* ``dataset.workers.*``: a whole set on 2 local Dask workers (1 thread
+  each) against one process (2 threads), start-up included: the frame rate
+  the CLI gives, the scaling efficiency, the peak memory of a worker, and
+  for the night and Earth-day cases the time the seed 000 Fig. 13 set
+  (1,544 night + 1,158 Earth-day frames) would take at these rates.
+"""
 
 from __future__ import annotations
 
+import resource
 import shutil
 import tempfile
 import time
 from pathlib import Path
 
-from benchmarks.harness import Result, best_of, case
+from benchmarks.harness import Result, case
+
+SCENES = {"night": "scenes/bumper_night_1p2m.yaml", "lunar": "scenes/lunar_polar_day.yaml",
+          "earth": "scenes/bumper_day_1p2m.yaml"}
+#: Frames of the seed 000 Fig. 13 set.
+PAPER_NIGHT, PAPER_DAY = 1544, 1158
+RATES: dict[str, float] = {}
 
 
-def _frame_case(name: str, scene_file: str) -> Result:
+def _frame_case(condition: str, frames: int = 20) -> Result:
     from slsim.camera.frames import expose_frames
     from slsim.config import load_scene
     from slsim.pipeline.dataset import DatasetRequest, FrameMaker, frame_seeds, posed_rig, write_frame
     from slsim.render.passes import render_passes
 
-    scene = load_scene(scene_file)
-    request = DatasetRequest(frames=1, seed=1, reference_frames=True)
+    scene = load_scene(SCENES[condition])
+    request = DatasetRequest(frames=frames, seed=1, reference_frames=True)
     maker = FrameMaker(scene, request)
     out = Path(tempfile.mkdtemp())
-    index = [0]
-
-    def labelled():
-        index[0] += 1
-        record, payload = maker.make(index[0])
-        write_frame(out, index[0], record, payload, request)
-
-    def bare():
-        index[0] += 1
-        rover = maker.rover(index[0])
-        maker.rs.set_pose(posed_rig(maker.body_pose, rover))
-        render_seed, noise_seed = frame_seeds(1, index[0])
-        passes = render_passes(maker.rs, seed=render_seed)
-        expose_frames(scene, passes.images, seed=noise_seed)
-
-    labelled()  # compile kernels
     try:
-        t_slsim = best_of(labelled, repeat=4)
-        t_bare = best_of(bare, repeat=4)
+        record, payload = maker.make(0)  # build the world, compile kernels
+        t0 = time.perf_counter()
+        for i in range(1, frames + 1):
+            record, payload = maker.make(i)
+            write_frame(out, i, record, payload, request)
+        t_slsim = (time.perf_counter() - t0) / frames
+        t0 = time.perf_counter()
+        for i in range(1, frames + 1):
+            rover = maker.rover(i)
+            maker.rs.set_pose(posed_rig(maker.body_pose, rover))
+            render_seed, noise_seed = frame_seeds(1, i)
+            passes = render_passes(maker.rs, seed=render_seed)
+            expose_frames(scene, passes.images, seed=noise_seed)
+        t_bare = (time.perf_counter() - t0) / frames
     finally:
         shutil.rmtree(out, ignore_errors=True)
-    return Result(name, f"{1 / t_slsim:.2f} labelled frames/s (1292x964, one process)", t_slsim, t_bare,
+    return Result(f"dataset.frame.{condition}", f"{1 / t_slsim:.2f} labelled frames/s in one process "
+                  f"({frames} frames, world swaps included)", t_slsim, t_bare,
                   "bare render_passes + expose_frames at the same poses")
 
 
-@case("dataset.frame.night")
-def frame_night() -> Result:
-    return _frame_case("dataset.frame.night", "scenes/bumper_night_1p2m.yaml")
-
-
-@case("dataset.frame.lunar")
-def frame_lunar() -> Result:
-    return _frame_case("dataset.frame.lunar", "scenes/lunar_polar_day.yaml")
-
-
-@case("dataset.frame.earth")
-def frame_earth() -> Result:
-    return _frame_case("dataset.frame.earth", "scenes/bumper_day_1p2m.yaml")
-
-
-@case("dataset.workers.night")
-def workers_night() -> Result:
-    """24 night frames: 2 local Dask workers (1 thread each) against one
-    process (2 threads); start-up included."""
+def _workers_case(condition: str, frames: int) -> Result:
     from slsim.config import load_scene
     from slsim.pipeline.dataset import DatasetRequest, run_dataset
 
-    scene = load_scene("scenes/bumper_night_1p2m.yaml")
+    scene = load_scene(SCENES[condition])
     times = {}
     for workers in (1, 2):
         out = Path(tempfile.mkdtemp())
         t0 = time.perf_counter()
-        run_dataset(scene, out / "set", DatasetRequest(frames=24, seed=2), workers=workers)
+        run_dataset(scene, out / "set", DatasetRequest(frames=frames, seed=2), workers=workers)
         times[workers] = time.perf_counter() - t0
         shutil.rmtree(out, ignore_errors=True)
-    efficiency = times[1] / (2 * times[2])
-    return Result("dataset.workers.night", f"24 frames: {times[2]:.1f} s on 2 workers, scaling efficiency "
-                  f"{efficiency:.2f}", times[2], times[1], "one process, 2 Mitsuba threads")
+    peak_gib = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 2**20
+    RATES[condition] = frames / times[2]
+    figure = (f"{frames / times[2]:.2f} frames/s on 2 workers ({frames} frames), scaling efficiency "
+              f"{times[1] / (2 * times[2]):.2f}, worker peak RSS {peak_gib:.2f} GiB")
+    if condition == "earth" and "night" in RATES:
+        minutes = (PAPER_NIGHT / RATES["night"] + PAPER_DAY / RATES["earth"]) / 60
+        figure += f"; Fig. 13 set (1544 night + 1158 day) in {minutes:.1f} min"
+    return Result(f"dataset.workers.{condition}", figure, times[2] / frames, times[1] / frames,
+                  "one process, 2 Mitsuba threads (per frame)")
+
+
+@case("dataset.frame.night")
+def frame_night() -> Result:
+    return _frame_case("night")
+
+
+@case("dataset.frame.lunar")
+def frame_lunar() -> Result:
+    return _frame_case("lunar")
+
+
+@case("dataset.frame.earth")
+def frame_earth() -> Result:
+    return _frame_case("earth")
+
+
+@case("dataset.workers.night")
+def workers_night() -> Result:
+    return _workers_case("night", 100)
+
+
+@case("dataset.workers.lunar")
+def workers_lunar() -> Result:
+    return _workers_case("lunar", 40)
+
+
+@case("dataset.workers.earth")
+def workers_earth() -> Result:
+    return _workers_case("earth", 40)

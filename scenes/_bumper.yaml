@@ -87,6 +87,9 @@ world:
     - {rock_class: small_angular, position_m: [0.7, 0.45], size_m: 0.12, albedo: rock_dark_10pct}
     - {rock_class: aggregate, position_m: [-0.2, 1.5], size_m: 0.35, albedo: 0.22}
   rock_field: {density_per_m2: 0.6, min_size_m: 0.04, max_size_m: 0.2, sfd_exponent: 2.5}
+  # Hazards on the path for labelled traverses: seed 000 Sec VI drove a
+  # course where 30-40 % of the frames saw one.
+  obstacles: {share: 0.35, height_range_m: [0.12, 0.30]}
 
 render:
   quality: fast

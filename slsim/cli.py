@@ -284,9 +284,9 @@ def dataset(
                                                   "this many seconds of driving (motion blur)."),
     motion_method: str = typer.Option("subframes", "--motion-method", help="subframes (exact: sub-frame "
                                       "renders) or image (image-space smear, faster)."),
-    workers: Optional[int] = typer.Option(None, "--workers", help="Local Dask worker processes, one Mitsuba "
-                                          "thread each (1: in this process, without Dask). Default: one per "
-                                          "core for sets of 50 frames or more (faster than threads), else 1."),
+    workers: Optional[int] = typer.Option(None, "--workers", help="Local Dask worker processes, cores / N "
+                                          "Mitsuba threads each. Default 1: in this process, without Dask "
+                                          "(the faster on a machine with few cores)."),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Address of a running Dask "
                                             "distributed scheduler to send the frames to (tcp://HOST:PORT)."),
 ) -> None:
@@ -302,7 +302,7 @@ def dataset(
     `slsim dataset export FOLDER --coco FILE.json` writes a finished set's
     labels as COCO keypoint annotations.
     """
-    from slsim.pipeline.dataset import DatasetRequest, check_dataset_dir, default_workers, run_dataset
+    from slsim.pipeline.dataset import DEFAULT_WORKERS, DatasetRequest, check_dataset_dir, run_dataset
     from slsim.products.atomic import OutputError
 
     if str(scene) == "export":
@@ -318,8 +318,11 @@ def dataset(
         _fail(f"--workers: must be >= 1 (got {workers})")
     if scheduler is not None and workers is not None:
         _fail("--workers and --scheduler: give one or the other")
-    workers = default_workers(frames) if workers is None else workers
+    workers = DEFAULT_WORKERS if workers is None else workers
     cfg = _load(scene)
+    if motion_blur_s and cfg.traverse.speed_m_per_s == 0:
+        typer.echo(f"slsim: warning: --motion-blur-s: {scene}: traverse.speed_m_per_s is 0, so nothing moves "
+                   "and the frames are still", err=True)
     try:
         request.check()
         check_dataset_dir(out, cfg, request)

@@ -455,3 +455,16 @@ def test_holes_need_a_terrain_mesh(tmp_path, scene_dir):
         load_scene(path)
     assert str(err.value) == f"{path}: world.holes: holes are dug into a terrain mesh; this scene has none " \
                              "(world.terrain_mesh is null)"
+
+
+def test_obstacles_need_a_swath(tmp_path, scene_dir):
+    """Obstacles line the hazard swath, so a scene without a hazard section
+    cannot place them; a flat-world variant of a scene with obstacles loads
+    (the flat world places none)."""
+    path = tmp_path / "flat.yaml"
+    path.write_text(f"extends: {scene_dir / 'bumper_night_1p2m.yaml'}\nworld: {{terrain_mesh: null}}\n")
+    assert load_scene(path).world.obstacles is not None
+    path.write_text(f"extends: {scene_dir / 'pixl_sparse.yaml'}\nworld: {{obstacles: {{share: 0.3}}}}\n")
+    with pytest.raises(ConfigError) as err:
+        load_scene(path)
+    assert "world.obstacles: obstacles line the hazard swath; this scene has no `hazard` section" in str(err.value)

@@ -25,7 +25,8 @@ traverse: {{speed_m_per_s: {speed}}}
 """
 GRAVEL = """\
   terrain_mesh: {size_x_m: 3.6, size_y_m: 5.0, centre_y_m: 2.0, grid_spacing_m: 0.02}
-  rock_field: {density_per_m2: 0}"""
+  rock_field: {density_per_m2: 0}
+  obstacles: null"""
 
 
 def _scene_file(tmp_path, scene_dir, base="bumper_night_1p2m", width=160, world=GRAVEL, speed=0.1):
@@ -67,6 +68,16 @@ def test_layout_schema_and_counts(renderer, tmp_path, scene_dir):
         assert r["time_s"] == pytest.approx(r["frame"] / 0.5)  # traverse.frame_rate_hz
         assert r["rover"]["y_m"] == pytest.approx(0.1 * r["time_s"], abs=1e-12)  # 0.1 m/s straight ahead
     assert manifest["counts"]["hazard"] + manifest["counts"]["clear"] == 4
+    # Every record validates against the schema the set ships, and the
+    # schema is strict enough to refuse a broken record.
+    jsonschema = pytest.importorskip("jsonschema")
+    schema = json.loads((root / "labels.schema.json").read_text())
+    validator = jsonschema.Draft202012Validator(schema)
+    for r in records:
+        validator.validate(r)
+    broken = json.loads(json.dumps(records[0]))
+    broken["dots"]["laser_laser"]["keypoints"][0][2] = 3
+    assert not validator.is_valid(broken)
 
 
 def test_truth_positions_are_the_rendered_dots(renderer, tmp_path, scene_dir):
@@ -96,7 +107,8 @@ def test_hazard_label_follows_a_hand_placed_rock(renderer, tmp_path, scene_dir, 
     """Flat world, one 0.3 m ejecta block ahead: the frames before it are
     clear, the frames whose swath holds it are hazards naming it, the
     frames after are clear again, and the edges are flagged."""
-    world = "  terrain_mesh: null\n  rocks: [{rock_class: ejecta_block, position_m: [0.26, 1.2], size_m: 0.3, burial: 0}]"
+    world = ("  terrain_mesh: null\n  obstacles: null\n"
+             "  rocks: [{rock_class: ejecta_block, position_m: [0.26, 1.2], size_m: 0.3, burial: 0}]")
     scene = _scene_file(tmp_path, scene_dir, world=world)
     code, out = _run(scene, "-o", tmp_path / "set", "--frames", 8)
     assert code == 0, out
@@ -164,7 +176,7 @@ def test_a_long_traverse_meets_obstacles_and_clear_ground(renderer, tmp_path, sc
     and the rover really drives out of the scene's frame-0 rectangle (the
     terrain under the last frames' dots exists: every seen dot is on
     terrain, gravel or an obstacle, never the backstop)."""
-    world = GRAVEL + "\n  obstacles: {share: 0.35}"
+    world = GRAVEL.replace("obstacles: null", "obstacles: {share: 0.35}")
     scene = _scene_file(tmp_path, scene_dir, world=world)
     code, out = _run(scene, "-o", tmp_path / "set", "--frames", 20, "--seed", 1)
     assert code == 0, out
@@ -186,7 +198,8 @@ def test_truth_images_give_depth_and_objects(renderer, tmp_path, scene_dir):
     from slsim.products.io import read_passes_exr
     from slsim.rig import rig_pose
 
-    world = "  terrain_mesh: null\n  rocks: [{rock_class: ejecta_block, position_m: [0.26, 1.2], size_m: 0.3, burial: 0}]"
+    world = ("  terrain_mesh: null\n  obstacles: null\n"
+             "  rocks: [{rock_class: ejecta_block, position_m: [0.26, 1.2], size_m: 0.3, burial: 0}]")
     path = _scene_file(tmp_path, scene_dir, world=world, width=320)
     code, out = _run(path, "-o", tmp_path / "set", "--frames", 4, "--truth-images")
     assert code == 0, out
@@ -216,7 +229,7 @@ def test_motion_blur_smears_the_dots_and_keeps_their_energy(renderer, tmp_path, 
     within 3 % and the dots stay put, a blur of zero width."""
     from slsim.products.io import read_passes_exr
 
-    world = "  terrain_mesh: null\n  rocks: []"  # flat ground: the dots' energy does not change as it drives
+    world = "  terrain_mesh: null\n  obstacles: null\n  rocks: []"  # flat ground: the dots' energy does not change as it drives
     path = _scene_file(tmp_path, scene_dir, world=world, width=320, speed=0.3)
     for name, extra in (("still", []), ("blur", ["--motion-blur-s", 1.0])):
         code, out = _run(path, "-o", tmp_path / name, "--frames", 1, "--exr", *extra)
@@ -242,7 +255,7 @@ def test_sigkill_mid_run_then_rerun_gives_the_same_bytes(renderer, tmp_path, sce
     import sys
     import time
 
-    scene = _scene_file(tmp_path, scene_dir, speed=0.5)
+    scene = _scene_file(tmp_path, scene_dir, speed=2.0)  # a world segment per frame
     args = [str(scene), "--frames", "6", "--seed", "4", "--reference-frames"]
     assert _run(*args, "-o", tmp_path / "whole")[0] == 0
     out = tmp_path / "killed"
@@ -261,10 +274,10 @@ def test_sigkill_mid_run_then_rerun_gives_the_same_bytes(renderer, tmp_path, sce
 
 @pytest.mark.slow
 def test_two_dask_workers_give_the_same_bytes_as_one_process(renderer, tmp_path, scene_dir):
-    """Frames 1 m apart (two per world segment): the workers build and swap
+    """Frames 4 m apart (a world segment each): the workers build and swap
     regions in their own order, the bytes are those of one process."""
     pytest.importorskip("distributed")
-    scene = _scene_file(tmp_path, scene_dir, speed=0.5)
+    scene = _scene_file(tmp_path, scene_dir, speed=2.0)
     assert _run(scene, "-o", tmp_path / "one", "--frames", 4, "--seed", 5)[0] == 0
     code, out = _run(scene, "-o", tmp_path / "two", "--frames", 4, "--seed", 5, "--workers", 2)
     assert code == 0, out
@@ -286,7 +299,8 @@ def test_a_running_scheduler_takes_the_frames(renderer, tmp_path, scene_dir):
 
 def test_coco_export_of_a_finished_set(renderer, tmp_path, scene_dir):
     scene = _scene_file(tmp_path, scene_dir)
-    assert _run(scene, "-o", tmp_path / "set", "--frames", 3)[0] == 0
+    code, out = _run(scene, "-o", tmp_path / "set", "--frames", 3)
+    assert code == 0, out
     code, out = _run("export", tmp_path / "set", "--coco", tmp_path / "coco.json")
     assert code == 0, out
     coco = json.loads((tmp_path / "coco.json").read_text())

@@ -159,3 +159,14 @@ def test_obstacles_line_the_path_at_the_spacing_their_share_asks_for(scene_kit):
     assert kinds == set(scene.world.obstacles.kinds)
     for o in found:
         assert scene.world.obstacles.height_range_m[0] <= o.height_m <= scene.world.obstacles.height_range_m[1]
+
+
+def test_the_flat_world_stays_the_exact_plane():
+    """A flat-world variant of a scene with obstacles places none: the
+    ground is one plane and the only rocks are the placed ones."""
+    scene = _coarse(**{"world.terrain_mesh": None})
+    world = WorldBuilder(scene).build([(0.0, 0.0, 0.0), (0.0, 3.0, 0.0)])
+    names = [b.name for b in world.bodies]
+    assert names[:2] == ["terrain", "rocks"] and world.bodies[1].parts == []
+    assert len(world.bodies[0].mesh.faces) == 2
+    assert all(n.startswith("rock_") for n in names[2:])

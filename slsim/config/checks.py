@@ -98,10 +98,6 @@ def _obstacle_problems(scene: Scene) -> list[tuple[tuple, str]]:
                     "section (hazard.swath_width_m)"))
     if scene.world.target is not None:
         out.append((("world", "obstacles"), "obstacles go on rover terrain, not on a PIXL target"))
-    pits = sorted(set(obstacles.kinds) & {"hole", "crater"})
-    if pits and scene.world.terrain_mesh is None:
-        out.append((("world", "obstacles", "kinds"), f"{' and '.join(pits)} are dug into a terrain mesh; this "
-                    "scene has none (world.terrain_mesh is null)"))
     return out
 
 

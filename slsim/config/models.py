@@ -499,6 +499,8 @@ class Obstacles(Strict):
     swath (``hazard.swath_width_m``) of the traverse's path and at least
     ``clearance_m`` from its start. ``height_range_m`` is how far a rock
     stands out of the ground or how deep a hole or crater goes below it.
+    Obstacles need a terrain mesh: the flat-world route
+    (``terrain_mesh: null``) stays the exact analytic plane and places none.
     """
 
     share: Annotated[Float, Field(gt=0, lt=1)] = 0.35

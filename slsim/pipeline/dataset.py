@@ -98,9 +98,14 @@ def check_dataset_dir(out: Path, scene: Scene, request: DatasetRequest) -> Path:
 # ---------------------------------------------------------------------- segments
 #: Frames whose rover lies on the same SEGMENT_M of path share one built
 #: region of the world: the terrain tiles under the carried terrain
-#: rectangle at stations every STATION_STEP_M along the segment.
-SEGMENT_M = 2.0
+#: rectangle at stations every STATION_STEP_M along the segment. Longer
+#: segments swap less often but build more triangles per swap; 4 m costs
+#: about 0.09 s per frame at the bumper's 0.2 m per frame.
+SEGMENT_M = 4.0
 STATION_STEP_M = 0.25
+#: Segments per Dask task at most: a worker walks consecutive segments
+#: (reusing its tiles) and reports after each task.
+SEGMENTS_PER_TASK = 4
 
 
 def segment_of(traverse, index: int) -> int:
@@ -123,12 +128,17 @@ def segment_stations(traverse, k: int) -> list[tuple[float, float, float]]:
 
 
 def frame_chunks(traverse, todo: list[int], workers: int) -> list[list[int]]:
-    """Frames grouped by segment (a worker builds each region once), split
-    further while there are fewer than two chunks per worker."""
+    """Frames in runs of consecutive segments (a worker builds each region
+    once and reuses the tiles the next one shares): at most
+    :data:`SEGMENTS_PER_TASK` segments per run, and split further while
+    there are fewer than two runs per worker."""
     groups: dict[int, list[int]] = {}
     for i in todo:
         groups.setdefault(segment_of(traverse, i), []).append(i)
-    chunks = list(groups.values())
+    segments = sorted(groups)
+    per_task = max(1, min(SEGMENTS_PER_TASK, len(segments) // (2 * workers)))
+    chunks = [sum((groups[k] for k in segments[a:a + per_task]), [])
+              for a in range(0, len(segments), per_task)]
     while len(chunks) < 2 * workers and max(map(len, chunks), default=0) > 1:
         big = max(range(len(chunks)), key=lambda c: len(chunks[c]))
         half = len(chunks[big]) // 2
@@ -195,7 +205,8 @@ class FrameMaker:
         heights, surfaces = cast_down(self.rs, points, up)
         h = self.scene.hazard.min_obstacle_height_m if self.scene.hazard else math.inf
         surface_points = points + np.nan_to_num(heights)[:, None] * up
-        return hazard_label(heights, surfaces, surface_points, h, self.rs.world.classify)
+        return hazard_label(heights, surfaces, surface_points, h,
+                            lambda p, n: self.rs.world.classify(p, n, reach=True))
 
     def _passes(self, rover: RoverPose, render_seed: int):
         from slsim.render.motion import motion_blurred_passes
@@ -276,19 +287,13 @@ def write_frame(out: Path, index: int, record: dict, payload: dict, request: Dat
         layout.write_record(tmp, record)
 
 
-#: Below this many frames a set is made in-process: starting Dask workers
-#: (~3 s, each building its own world and kernels) costs more than the two
-#: processes save. Measured on 2 cores, full frames: 2 workers x 1 thread
-#: against 1 process x 2 threads, night 8.3 vs 7.4 frames/s, lunar day 2.9
-#: vs 2.3, Earth day 2.0 vs 1.5 (the Python and numpy stages overlap).
-AUTO_WORKERS_MIN_FRAMES = 50
-
-
-def default_workers(frames: int) -> int:
-    """One worker per core for sets large enough to repay starting them."""
-    import os
-
-    return (os.cpu_count() or 1) if frames >= AUTO_WORKERS_MIN_FRAMES else 1
+#: Measured on this 2-core machine, full frames, 1 process x 2 Mitsuba
+#: threads against 2 Dask workers x 1 thread (frames/s): night 3.45 vs
+#: 3.0 (200 frames), lunar day 1.12 vs 1.05, Earth day 0.65 vs 0.61 (60
+#: frames). Mitsuba's own threads use both cores well, and each worker
+#: builds its own world and kernels, so one process is the default; extra
+#: workers pay where there are spare cores or machines.
+DEFAULT_WORKERS = 1
 
 
 _MAKERS: dict[str, FrameMaker] = {}
@@ -387,8 +392,10 @@ def run_dataset(scene: Scene, out: Path, request: DatasetRequest,
                     counts={"hazard": sum(r["hazard"]["hazard"] for r in records),
                             "clear": sum(not r["hazard"]["hazard"] for r in records),
                             "transition": sum(r["hazard"]["transition"] for r in records)})
-    with committed_files(out / "labels.jsonl", out / "README.md", out / layout.MANIFEST) as temps:
+    with committed_files(out / "labels.jsonl", out / layout.SCHEMA_FILE, out / "README.md",
+                         out / layout.MANIFEST) as temps:
         temps[0].write_text(layout.assemble_labels(out, request.frames))
-        temps[1].write_text(layout.README)
-        temps[2].write_text(to_json(manifest) + "\n")
+        temps[1].write_text(json.dumps(layout.RECORD_SCHEMA, indent=1) + "\n")
+        temps[2].write_text(layout.README)
+        temps[3].write_text(to_json(manifest) + "\n")
     return manifest

@@ -63,7 +63,8 @@ def hazard_label(heights_m: np.ndarray, surfaces: np.ndarray, points_m: np.ndarr
                  classify) -> HazardLabel:
     """Label from the sampled heights (NaN: nothing there), the objects hit
     and the sample points; ``classify(points, names)`` -> (objects, classes)
-    names what stands there (:meth:`slsim.world.WorldModel.classify`)."""
+    names what stands there (:meth:`slsim.world.WorldModel.classify` with
+    ``reach``: terrain a pit shapes is that pit's)."""
     h = np.asarray(heights_m, float)
     ok = np.isfinite(h)
     if not ok.any():

@@ -10,6 +10,7 @@
     OUT/labels/NNNNNN.json    one frame's label record, written after its
                               files (it lists them with their SHA-256)
     OUT/labels.jsonl          every record in frame order (once finished)
+    OUT/labels.schema.json    the JSON Schema of a record
     OUT/README.md             every field, for whoever opens the folder
 
 A frame is done when its record exists and every file it lists has the
@@ -26,9 +27,69 @@ from pathlib import Path
 
 from slsim.products.io import jsonable, to_json
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 MANIFEST = "dataset.json"
 KEYPOINT_V = {"seen": 2, "hidden": 1, "off_image": 0, "no_hit": 0}
+
+
+SCHEMA_FILE = "labels.schema.json"
+
+_NUM = {"type": "number"}
+_OPT_NUM = {"type": ["number", "null"]}
+_XY = {"type": "array", "items": _OPT_NUM, "minItems": 2, "maxItems": 2}
+_XYZ = {"type": "array", "items": _OPT_NUM, "minItems": 3, "maxItems": 3}
+_BEAM = {
+    "type": "object",
+    "required": ["pixel_uv", "pinhole_uv", "expected_uv", "visible", "visibility", "hit", "range_m",
+                 "camera_range_m", "hit_m", "height_m", "surface", "object", "class"],
+    "properties": {
+        "pixel_uv": _XY, "pinhole_uv": _XY, "expected_uv": _XY, "visible": {"type": "boolean"},
+        "visibility": {"enum": ["seen", "hidden", "off_image", "no_hit"]}, "hit": {"type": "boolean"},
+        "range_m": _OPT_NUM, "camera_range_m": _OPT_NUM, "hit_m": _XYZ, "height_m": _OPT_NUM,
+        "surface": {"type": "string"}, "object": {"type": "string"},
+        "class": {"enum": [None, "large_angular", "ejecta_block", "small_angular", "aggregate", "hole", "crater",
+                           "gravel", "terrain", "backstop", "target"]},
+    },
+}
+#: JSON Schema (2020-12) of one frame record (``labels/NNNNNN.json``, a
+#: line of ``labels.jsonl``); written into every set as ``labels.schema.json``.
+RECORD_SCHEMA = {
+    "$schema": "https://json-schema.org/draft/2020-12/schema",
+    "title": "slsim dataset frame record",
+    "type": "object",
+    "required": ["frame", "time_s", "rover", "sun", "exposure_s", "hazard", "dots", "files"],
+    "additionalProperties": False,
+    "properties": {
+        "frame": {"type": "integer", "minimum": 0},
+        "time_s": {"type": "number", "minimum": 0},
+        "rover": {"type": "object", "additionalProperties": False,
+                  "required": ["x_m", "y_m", "z_m", "heading_deg", "pitch_deg", "roll_deg"],
+                  "properties": {k: _NUM for k in ("x_m", "y_m", "z_m", "heading_deg", "pitch_deg", "roll_deg")}},
+        "sun": {"oneOf": [{"type": "null"}, {"type": "object", "required": ["elevation_deg", "azimuth_deg"],
+                                             "properties": {"elevation_deg": _NUM, "azimuth_deg": _NUM}}]},
+        "exposure_s": {"type": "number", "exclusiveMinimum": 0},
+        "hazard": {"type": "object", "additionalProperties": False,
+                   "required": ["hazard", "max_height_m", "min_height_m", "obstacle", "obstacle_class", "transition"],
+                   "properties": {"hazard": {"type": "boolean"}, "max_height_m": _OPT_NUM, "min_height_m": _OPT_NUM,
+                                  "obstacle": {"type": ["string", "null"]},
+                                  "obstacle_class": {"enum": [None, "large_angular", "ejecta_block", "small_angular",
+                                                              "aggregate", "hole", "crater", "depression",
+                                                              "terrain"]},
+                                  "transition": {"type": "boolean"}}},
+        "dots": {"type": "object", "additionalProperties": {
+            "type": "object", "required": ["keypoints", "beams"],
+            "properties": {"keypoints": {"type": "array", "items": {
+                "type": "array", "prefixItems": [_NUM, _NUM, {"enum": [0, 1, 2]}], "minItems": 3, "maxItems": 3}},
+                "beams": {"type": "array", "items": _BEAM}}}},
+        "truth_objects": {"type": "object", "additionalProperties": {
+            "type": "object", "required": ["name", "category", "class"],
+            "properties": {"name": {"type": "string"}, "category": {"type": "string"},
+                           "class": {"type": ["string", "null"]}}}},
+        "files": {"type": "object", "additionalProperties": {
+            "type": "object", "required": ["path", "sha256"],
+            "properties": {"path": {"type": "string"}, "sha256": {"type": "string", "pattern": "^[0-9a-f]{64}$"}}}},
+    },
+}
 
 
 def frame_stem(index: int) -> str:
@@ -116,8 +177,13 @@ scene, the seed and i.
 - `frames/NNNNNN_ref.png`: laser-off frame, same exposure, its own noise.
 - `frames/NNNNNN.exr`: the passes, one float32 channel per light, e-/s per
   pixel (`sun`, `sky`, `laser_<projector>`, `leds`).
+- `frames/NNNNNN_truth.exr`: per-pixel truth from one ray through each
+  pixel centre: `depth_m` (camera-frame depth of the first surface seen,
+  NaN for none) and `object_id` (0 for none; the ids are named in the
+  record's `truth_objects`).
 - `labels.jsonl`: one JSON record per frame, in frame order (the same
-  records as `labels/NNNNNN.json`).
+  records as `labels/NNNNNN.json`); `labels.schema.json` is their JSON
+  Schema (2020-12).
 
 ## A frame record
 - `frame`, `time_s`: index and time since the start of the traverse.
@@ -127,11 +193,16 @@ scene, the seed and i.
   scene at frame 0 (x right, y forward, z up).
 - `sun`: `null` at night, else `elevation_deg` and `azimuth_deg`
   (clockwise from the rover's forward axis at frame 0).
-- `exposure_s`: the shutter of both frames.
+- `exposure_s`: the shutter of both frames. With motion blur the frame
+  integrates that long from `time_s` on, and the dots' truth is taken at
+  mid-exposure.
 - `hazard`: the label, from the scene's geometry (see below): `hazard`
   (bool), `max_height_m` and `min_height_m` over the swath, `obstacle`
-  (`rock_3`, `field_rock_1`, `hole`, `terrain` or null), `obstacle_class`
-  (seed 000 Fig. 10 class of a rock, else null), `transition` (the label
+  (what stands at the swath's largest |height|: a rock such as `rock_3`,
+  `field_rock_2_5_0` or `obstacle_0_7`, a pit such as `obstacle_1_9` or
+  `hole_0`, or `terrain`; null when clear), `obstacle_class` (a rock's
+  seed 000 Fig. 10 class, `hole`, `crater`, `depression` for terrain below
+  the plane outside any pit, `terrain` above it), `transition` (the label
   of the previous or next frame differs: an obstacle's edge).
 - `dots`: per projector, `keypoints` -- `[x, y, v]` per beam like COCO
   (v = 2 seen, 1 in the image but hidden, 0 absent with x = y = 0) -- and
@@ -141,8 +212,18 @@ scene, the seed and i.
   under the wheels: seed 000's reference), `visibility` (`seen`,
   `hidden`, `off_image`, `no_hit`), `hit`, `range_m` (from the projector),
   `camera_range_m`, `hit_m` (world frame), `height_m` (above the plane of
-  the wheels; negative below it) and `surface` (the body hit).
+  the wheels; negative below it), `surface` (the mesh hit), `object` (the
+  object hit: a rock, a pit, `terrain`, `backstop`) and `class` (a rock
+  class, `hole`, `crater`, `gravel`, `terrain`, `backstop` for the flat
+  far field beyond the built terrain, `target`).
+- `truth_objects` (with truth images): id -> `name`, `category`, `class`.
 - `files`: role -> `path` and `sha256` of this frame's files.
+
+## The world
+Terrain and obstacles are defined over the whole plane from the world
+seed and built, region by region, where the rover drives: the scene's
+terrain rectangle carried with the rover along each 2 m of path. The
+night set of a scene and its day set see the same world.
 
 ## The hazard label
 The swath of a frame is the patch of the wheels' plane the dots cover:

@@ -86,12 +86,14 @@ class WorldModel:
                 out[b.name] = ObjectInfo(b.category, b.rock_class)
         return out
 
-    def classify(self, points_m: np.ndarray, names: np.ndarray) -> tuple[list[str], list[str | None]]:
+    def classify(self, points_m: np.ndarray, names: np.ndarray, reach: bool = False
+                 ) -> tuple[list[str], list[str | None]]:
         """(object, class) of surface points hit on the named objects: a
         rock's class; ``hole`` or ``crater`` (object: the pit) for terrain
-        inside a negative obstacle; ``gravel`` for terrain on a pebble;
-        ``terrain``, ``backstop`` or ``target`` otherwise; (``""``, None)
-        where nothing was hit."""
+        on a negative obstacle's floor (with ``reach``: anywhere it shapes
+        the ground, a crater's rim apron included); ``gravel`` for terrain
+        on a pebble; ``terrain``, ``backstop`` or ``target`` otherwise;
+        (``""``, None) where nothing was hit."""
         info = self.objects()
         objects, classes = [], []
         for p, name in zip(np.asarray(points_m, float), names):
@@ -105,7 +107,7 @@ class WorldModel:
                 objects.append(name)
                 classes.append(o.rock_class)
                 continue
-            pit = self.pit_at(p) if o.category == "terrain" else None
+            pit = self.pit_at(p, reach) if o.category == "terrain" else None
             if pit is not None:
                 objects.append(pit.name)
                 classes.append(pit.kind)
@@ -117,11 +119,13 @@ class WorldModel:
                 classes.append(o.category)
         return objects, classes
 
-    def pit_at(self, point_m) -> Pit | None:
-        """The negative obstacle whose floor holds the point (a hole's
-        diameter, a crater's rim-to-rim diameter), if any."""
+    def pit_at(self, point_m, reach: bool = False) -> Pit | None:
+        """The negative obstacle whose floor holds the point (within a
+        hole's diameter, a crater's rim-to-rim diameter), or with ``reach``
+        whose reach does (:attr:`Pit.reach_m`), if any."""
         for pit in self.pits:
-            if math.hypot(point_m[0] - pit.x_m, point_m[1] - pit.y_m) < pit.diameter_m / 2:
+            radius = pit.reach_m if reach else pit.diameter_m / 2
+            if math.hypot(point_m[0] - pit.x_m, point_m[1] - pit.y_m) < radius:
                 return pit
         return None
 
@@ -277,7 +281,8 @@ class WorldBuilder:
     def __init__(self, scene: Scene):
         self.scene = scene
         w = scene.world
-        self.obstacles = ObstacleField(scene) if w.obstacles is not None else None
+        # The flat-world route stays the exact plane: no obstacles on it.
+        self.obstacles = ObstacleField(scene) if w.obstacles is not None and w.terrain_mesh is not None else None
         pits = self.obstacles.pits if self.obstacles is not None else None
         self.terrain = TerrainField(scene, pits) if w.terrain_mesh is not None else None
 

@@ -303,11 +303,14 @@ class TerrainField:
                 heights.append(h[keep])
                 owners.append(order[ok][keep])
         cells, heights, owners = map(np.concatenate, (cells, heights, owners))
-        # Per vertex, the highest bump (ties: the pebble first in global order).
-        best = np.lexsort((keys[owners], -heights, cells))
-        first = np.ones(len(best), bool)
-        first[1:] = cells[best][1:] != cells[best][:-1]
-        win = best[first]
+        # Per vertex, the highest bump; on an exact tie, the pebble first in
+        # global order (the smallest key).
+        top = np.zeros(bump.size)
+        np.maximum.at(top, cells, heights)
+        tied = heights == top[cells]
+        first = np.full(bump.size, np.iinfo(np.int64).max)
+        np.minimum.at(first, cells[tied], keys[owners[tied]])
+        win = tied & (keys[owners] == first[cells])
         bump.ravel()[cells[win]] = heights[win]
         scale.ravel()[cells[win]] = factor[owners[win]]
         return bump, scale

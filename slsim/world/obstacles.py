@@ -25,7 +25,7 @@ Kinds: the four rock classes of [SEED000] Fig. 10, scaled so they stand
 ``height`` out of the ground after 20 % burial; ``hole``: a steep pit of
 that depth, 2-4 times as wide; ``crater``: a fresh bowl with a raised rim
 whose floor lies ``height`` below the surrounding ground (d/D = 0.2 and
-rim height 0.04 D for fresh small craters, Pike 1977).
+rim height 0.04 D for fresh small craters, [PIKE1977]).
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ from slsim.world.field import Pit, keyed_rng
 STREAM_OBSTACLES = 15
 #: Burial of obstacle rocks (fraction of their height below the ground).
 ROCK_BURIAL = 0.2
-#: Fresh-crater shape (Pike 1977): depth / diameter and rim height / diameter.
+#: Fresh-crater shape [PIKE1977]: depth / diameter and rim height / diameter.
 CRATER_DEPTH_TO_DIAMETER, CRATER_RIM_TO_DIAMETER = 0.2, 0.04
 #: Hole diameter / depth, drawn uniformly in this range.
 HOLE_WIDTH_PER_DEPTH = (2.0, 4.0)
