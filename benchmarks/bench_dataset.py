@@ -5,7 +5,8 @@
   rover pose, world segments swapped in as the rover drives, truth, hazard
   label, render, laser-on/off frames, PNGs and records written -- against
   the bare pipeline of the same frames (``render_passes`` then
-  ``expose_frames`` at the same poses: nothing built, labelled or written).
+  ``expose_frames`` at the same poses in the same world regions, the
+  swaps untimed: nothing built, labelled or written).
 * ``dataset.workers.*``: a whole set on 2 local Dask workers (1 thread
   each) against one process (2 threads), start-up included: the frame rate
   the CLI gives, the scaling efficiency, the peak memory of a worker, and
@@ -33,7 +34,7 @@ RATES: dict[str, float] = {}
 def _frame_case(condition: str, frames: int = 20) -> Result:
     from slsim.camera.frames import expose_frames
     from slsim.config import load_scene
-    from slsim.pipeline.dataset import DatasetRequest, FrameMaker, frame_seeds, posed_rig, write_frame
+    from slsim.pipeline.dataset import DatasetRequest, FrameMaker, frame_seeds, posed_rig, segment_of, write_frame
     from slsim.render.passes import render_passes
 
     scene = load_scene(SCENES[condition])
@@ -47,19 +48,21 @@ def _frame_case(condition: str, frames: int = 20) -> Result:
             record, payload = maker.make(i)
             write_frame(out, i, record, payload, request)
         t_slsim = (time.perf_counter() - t0) / frames
-        t0 = time.perf_counter()
+        t_bare = 0.0
         for i in range(1, frames + 1):
+            maker.enter(segment_of(scene.traverse, i))  # the frame's world, not timed
+            t0 = time.perf_counter()
             rover = maker.rover(i)
             maker.rs.set_pose(posed_rig(maker.body_pose, rover))
             render_seed, noise_seed = frame_seeds(1, i)
-            passes = render_passes(maker.rs, seed=render_seed)
+            passes = render_passes(maker.rs, seed=render_seed, ground_plane=(rover.position_m, rover.rotation()[:, 2]))
             expose_frames(scene, passes.images, seed=noise_seed)
-        t_bare = (time.perf_counter() - t0) / frames
+            t_bare += (time.perf_counter() - t0) / frames
     finally:
         shutil.rmtree(out, ignore_errors=True)
     return Result(f"dataset.frame.{condition}", f"{1 / t_slsim:.2f} labelled frames/s in one process "
                   f"({frames} frames, world swaps included)", t_slsim, t_bare,
-                  "bare render_passes + expose_frames at the same poses")
+                  "bare render_passes + expose_frames, same poses and world")
 
 
 def _workers_case(condition: str, frames: int) -> Result:
@@ -75,12 +78,12 @@ def _workers_case(condition: str, frames: int) -> Result:
         times[workers] = time.perf_counter() - t0
         shutil.rmtree(out, ignore_errors=True)
     peak_gib = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 2**20
-    RATES[condition] = frames / times[2]
+    RATES[condition] = frames / min(times.values())  # the faster configuration
     figure = (f"{frames / times[2]:.2f} frames/s on 2 workers ({frames} frames), scaling efficiency "
               f"{times[1] / (2 * times[2]):.2f}, worker peak RSS {peak_gib:.2f} GiB")
     if condition == "earth" and "night" in RATES:
         minutes = (PAPER_NIGHT / RATES["night"] + PAPER_DAY / RATES["earth"]) / 60
-        figure += f"; Fig. 13 set (1544 night + 1158 day) in {minutes:.1f} min"
+        figure += f"; Fig. 13 set (1544 night + 1158 day) in {minutes:.1f} min at the faster configuration"
     return Result(f"dataset.workers.{condition}", figure, times[2] / frames, times[1] / frames,
                   "one process, 2 Mitsuba threads (per frame)")
 

@@ -51,7 +51,7 @@ FBM_HALF_M = 2.0
 #: Random streams of the world seed (one per kind of feature).
 STREAM_FBM, STREAM_CRATERS, STREAM_GRAVEL, STREAM_ROCKS = 11, 12, 13, 14
 #: Tiles and fBm patches kept per process.
-TILE_CACHE, PATCH_CACHE = 512, 16
+TILE_CACHE, PATCH_CACHE = 256, 12
 
 
 def zigzag(k: int) -> int:
