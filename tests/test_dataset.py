@@ -272,6 +272,26 @@ def test_sigkill_mid_run_then_rerun_gives_the_same_bytes(renderer, tmp_path, sce
     assert _files(out) == _files(tmp_path / "whole")
 
 
+def test_a_sunlit_frame_does_not_depend_on_the_regions_made_before_it(renderer, tmp_path, scene_dir):
+    """Lunar day, frames 4 m apart (a world segment each): frame 3 made by a
+    fresh process state equals frame 3 made after frames 0-2 swapped their
+    own regions in (the Sun's shadow rays follow the region)."""
+    from slsim.config import load_scene
+    from slsim.pipeline.dataset import DatasetRequest, FrameMaker
+
+    scene = load_scene(_scene_file(tmp_path, scene_dir, base="lunar_polar_day", speed=2.0))
+    request = DatasetRequest(frames=4, seed=9, exr=True)
+    walked = FrameMaker(scene, request)
+    for i in range(3):
+        walked.make(i)
+    record_a, payload_a = walked.make(3)
+    record_b, payload_b = FrameMaker(scene, request).make(3)
+    assert json.dumps(record_a, sort_keys=True, default=str) == json.dumps(record_b, sort_keys=True, default=str)
+    assert np.array_equal(payload_a["frame"][1][0], payload_b["frame"][1][0])
+    passes_a, passes_b = payload_a["passes"][1][0], payload_b["passes"][1][0]
+    assert all(np.array_equal(passes_a[k], passes_b[k]) for k in passes_a)  # the e-/s passes, bit for bit
+
+
 @pytest.mark.slow
 def test_two_dask_workers_give_the_same_bytes_as_one_process(renderer, tmp_path, scene_dir):
     """Frames 4 m apart (a world segment each): the workers build and swap

@@ -170,3 +170,27 @@ def test_the_flat_world_stays_the_exact_plane():
     assert names[:2] == ["terrain", "rocks"] and world.bodies[1].parts == []
     assert len(world.bodies[0].mesh.faces) == 2
     assert all(n.startswith("rock_") for n in names[2:])
+
+
+def test_a_hole_just_beyond_a_tile_digs_both_tiles_of_the_edge():
+    """A hole's wall reaches half a cell past its rim: centred a quarter
+    cell beyond the neighbour's reach, it still lowers the shared edge, and
+    both tiles must agree on it."""
+    scene = _coarse()
+    dx = scene.world.terrain_mesh.grid_spacing_m
+    field = TerrainField(scene)
+    x1 = field.tile_bounds(0, 0)[1]
+    hole = {"position_m": [x1 + 0.1 + dx / 4, 0.25], "diameter_m": 0.2, "depth_m": 0.15}
+    field = TerrainField(_coarse(**{"world.holes": [hole]}))
+    left, right = field.tile(0, 0), field.tile(1, 0)
+    assert np.array_equal(left.z_m[:, -1], right.z_m[:, 0])
+    assert left.z_m[:, -1].min() < field.plane_height(x1, 0.25) - 0.01  # the wall really reaches the edge
+
+
+def test_repeated_waypoints_are_refused():
+    from pydantic import ValidationError
+
+    with pytest.raises(ValidationError, match="repeats the point before it"):
+        Traverse(speed_m_per_s=0.1, waypoints_m=[(0.0, 0.0), (1.0, 2.0)])
+    with pytest.raises(ValidationError, match="waypoints_m\\[2\\]"):
+        Traverse(speed_m_per_s=0.1, waypoints_m=[(0.0, 1.0), (1.0, 2.0), (1.0, 2.0)])

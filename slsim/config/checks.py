@@ -77,6 +77,9 @@ def scene_problems(scene: Scene) -> list[tuple[tuple, str]]:
     if scene.world.holes and scene.world.terrain_mesh is None:
         problems.append((("world", "holes"), "holes are dug into a terrain mesh; this scene has none "
                          "(world.terrain_mesh is null)"))
+    if scene.world.target is not None and scene.world.terrain_mesh is not None:
+        problems.append((("world", "target"), "a scene has a PIXL target or a terrain mesh, not both "
+                         "(set world.terrain_mesh: null)"))
     problems += _obstacle_problems(scene)
     need, have = render_memory_bytes(scene), physical_memory_bytes()
     if have and need > have:

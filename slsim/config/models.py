@@ -648,6 +648,16 @@ class Traverse(Strict):
     wheelbase_m: Positive = 0.6
     track_m: Positive = 0.5
 
+    @model_validator(mode="after")
+    def _distinct_waypoints(self) -> "Traverse":
+        previous = (0.0, 0.0)
+        for k, point in enumerate(self.waypoints_m):
+            if tuple(point) == previous:
+                raise ValueError(f"waypoints_m[{k}] {list(point)} repeats the point before it "
+                                 "(the path starts at the origin)")
+            previous = tuple(point)
+        return self
+
 
 class Hazard(Strict):
     """Hazard-detection requirements ([SEED000] Sec III)."""

@@ -114,6 +114,12 @@ class RenderScene:
             for key, value in mesh_buffers(body, self.params, body.name).items():
                 self.params[f"{body.name}.{key}"] = value
         self.params.update()
+        # Mitsuba refreshes only the environment emitter's view of the scene;
+        # the directional Sun keeps the bounding sphere it was built with,
+        # which sets its shadow rays. Refresh it, so a swapped-in region
+        # renders as a freshly built one.
+        if SUN in self._emitters:
+            self._emitters[SUN].set_scene(self.scene)
         self._adopt(world)
 
     def surface_names(self, shape_ids: np.ndarray, prims: np.ndarray) -> np.ndarray:

@@ -231,9 +231,10 @@ def _obstacle_rock(o: Obstacle, height) -> trimesh.Trimesh:
     return _place(meshes, o.x_m, o.y_m, float(height(o.x_m, o.y_m)), o.yaw_deg, ROCK_BURIAL)
 
 
-def _merged_rocks(scene: Scene, rocks: list[tuple[str, str, trimesh.Trimesh, float]], centre_xy) -> Body:
+def _merged_rocks(scene: Scene, rocks: list[tuple[str, str, trimesh.Trimesh, float]], speck_m) -> Body:
     """The region's random rocks as one body, albedo per vertex (so a new
-    region only rewrites buffers); a speck far below when there are none."""
+    region only rewrites buffers); a millimetre speck at ``speck_m``, out of
+    sight under the ground, when there are none."""
     parts, meshes, scales, faces = [], [], [], 0
     for name, rock_class, mesh, albedo in rocks:
         parts.append(Part(name, "rock", rock_class, faces))
@@ -241,7 +242,7 @@ def _merged_rocks(scene: Scene, rocks: list[tuple[str, str, trimesh.Trimesh, flo
         scales.append(np.full(len(mesh.vertices), albedo))
         faces += len(mesh.faces)
     if not meshes:
-        speck = np.array([[0, 0, 0], [1e-3, 0, 0], [0, 1e-3, 0]]) + [centre_xy[0], centre_xy[1], -1e3]
+        speck = np.array([[0, 0, 0], [1e-3, 0, 0], [0, 1e-3, 0]]) + np.asarray(speck_m, float)
         meshes, scales = [trimesh.Trimesh(speck, [[0, 1, 2]], process=False)], [np.ones(3)]
     mesh = trimesh.util.concatenate(meshes) if len(meshes) > 1 else meshes[0]
     return Body("rocks", mesh, scene.terrain.surface.material, 1.0, np.concatenate(scales), category="rock",
@@ -299,7 +300,7 @@ class WorldBuilder:
         stations = [tuple(map(float, s)) for s in stations]
         centre = np.mean([s[:2] for s in stations], axis=0)
         height, plane = self.ground(), _plane_height(scene)
-        bodies, rocks = [], []
+        bodies, rocks, drop = [], [], 0.0
         if self.terrain is not None:
             tiles = region_tiles(self.terrain, scene, stations)
             terrain = _tiles_body(scene, self.terrain, tiles)
@@ -325,7 +326,9 @@ class WorldBuilder:
             for o in self.obstacles.near(lo[0], hi[0], lo[1], hi[1]):
                 if o.is_rock and lo[0] <= o.x_m <= hi[0] and lo[1] <= o.y_m <= hi[1]:
                     rocks.append((o.name, o.kind, _obstacle_rock(o, height), o.albedo))
-        bodies.append(_merged_rocks(scene, rocks, centre))
+        # Half a metre under the backstop (or the flat ground) at the centre.
+        under = float(plane(centre[0], centre[1])) + (drop - BACKSTOP_DEPTH_M if self.terrain is not None else 0.0)
+        bodies.append(_merged_rocks(scene, rocks, (centre[0], centre[1], under - 0.5)))
         bodies += _placed_rocks(scene, height)
         return WorldModel(bodies, height, pits, self.terrain)
 

@@ -50,8 +50,8 @@ TILE_M = 0.5
 FBM_HALF_M = 2.0
 #: Random streams of the world seed (one per kind of feature).
 STREAM_FBM, STREAM_CRATERS, STREAM_GRAVEL, STREAM_ROCKS = 11, 12, 13, 14
-#: Tiles and fBm patches kept per process.
-TILE_CACHE, PATCH_CACHE = 256, 12
+#: Tiles, fBm patches and tiles' feature lists kept per process.
+TILE_CACHE, PATCH_CACHE, FEATURE_CACHE = 256, 12, 2048
 
 
 def zigzag(k: int) -> int:
@@ -137,13 +137,15 @@ class TerrainField:
         self._extra_pits = pits
         self._tiles: OrderedDict = OrderedDict()
         self._patches: OrderedDict = OrderedDict()
-        self._features: dict = {}
+        self._features: OrderedDict = OrderedDict()
         self._scene_pits = [Pit(f"hole_{k}", "hole", *h.position_m, h.diameter_m, h.depth_m)
                             for k, h in enumerate(scene.world.holes)]
         c = tm.craters
         self._crater_ring = math.ceil(1.5 * c.max_diameter_m / self.tile_m) if c.density_per_m2 > 0 else 0
         g = tm.gravel
         self._pebble_reach_m = 0.65 * g.diameter_m
+        if self._pebble_reach_m >= self.tile_m:
+            raise ValueError(f"gravel.diameter_m {g.diameter_m} m: pebbles wider than a {self.tile_m:g} m tile")
 
     # ------------------------------------------------------------ geometry
     def plane_height(self, x, y):
@@ -175,6 +177,7 @@ class TerrainField:
         """(craters (centres, diameters), pebbles (x, y, size, factor), rocks) owned by tile (i, j)."""
         key = (i, j)
         if key in self._features:
+            self._features.move_to_end(key)
             return self._features[key]
         x0, x1, y0, y1 = self.tile_bounds(i, j)
         area = self.tile_m ** 2
@@ -205,6 +208,8 @@ class TerrainField:
                                        float(rng.uniform(0, 360)), float(rng.uniform(*rf.albedo_range)),
                                        (self.seed, STREAM_ROCKS, zigzag(i), zigzag(j), k)))
         self._features[key] = out = ((centres, d), (pebbles, pebble_keys), rocks)
+        if len(self._features) > FEATURE_CACHE:
+            self._features.popitem(last=False)
         return out
 
     def field_rocks(self, i: int, j: int) -> list[FieldRock]:
@@ -235,7 +240,9 @@ class TerrainField:
         hf = Heightfield(x, y, z, np.ones_like(z))
         self._add_craters(hf, i, j)
         x0, x1, y0, y1 = self.tile_bounds(i, j)
-        for pit in self.pits_near(x0, x1, y0, y1):
+        # A hole's wall spreads half a cell beyond its rim: widen the box by a
+        # cell so both tiles of a shared edge dig every pit that reaches it.
+        for pit in self.pits_near(x0 - dx, x1 + dx, y0 - dx, y1 + dx):
             _dig(hf, pit, dx)
         bump, scale = self._gravel(i, j, gx, gy)
         tile = Tile(i, j, x, y, hf.z_m + bump, scale, bump > 0)
