@@ -255,7 +255,7 @@ def test_sigkill_mid_run_then_rerun_gives_the_same_bytes(renderer, tmp_path, sce
     import sys
     import time
 
-    scene = _scene_file(tmp_path, scene_dir, speed=2.0)  # a world segment per frame
+    scene = _scene_file(tmp_path, scene_dir, speed=2.0)  # 4 m per frame: three world segments
     args = [str(scene), "--frames", "6", "--seed", "4", "--reference-frames"]
     assert _run(*args, "-o", tmp_path / "whole")[0] == 0
     out = tmp_path / "killed"
@@ -273,9 +273,9 @@ def test_sigkill_mid_run_then_rerun_gives_the_same_bytes(renderer, tmp_path, sce
 
 
 def test_a_sunlit_frame_does_not_depend_on_the_regions_made_before_it(renderer, tmp_path, scene_dir):
-    """Lunar day, frames 4 m apart (a world segment each): frame 3 made by a
-    fresh process state equals frame 3 made after frames 0-2 swapped their
-    own regions in (the Sun's shadow rays follow the region)."""
+    """Lunar day, frames 4 m apart (two per 8 m world segment): frame 3 made
+    by a fresh process state equals frame 3 made after frames 0-2 had their
+    regions built and swapped in (the Sun's shadow rays follow the region)."""
     from slsim.config import load_scene
     from slsim.pipeline.dataset import DatasetRequest, FrameMaker
 
@@ -294,8 +294,8 @@ def test_a_sunlit_frame_does_not_depend_on_the_regions_made_before_it(renderer, 
 
 @pytest.mark.slow
 def test_two_dask_workers_give_the_same_bytes_as_one_process(renderer, tmp_path, scene_dir):
-    """Frames 4 m apart (a world segment each): the workers build and swap
-    regions in their own order, the bytes are those of one process."""
+    """Frames 4 m apart (two per 8 m world segment): the workers build and
+    swap regions in their own order, the bytes are those of one process."""
     pytest.importorskip("distributed")
     scene = _scene_file(tmp_path, scene_dir, speed=2.0)
     assert _run(scene, "-o", tmp_path / "one", "--frames", 4, "--seed", 5)[0] == 0

@@ -9,7 +9,7 @@ the files are the same bytes as an uninterrupted run. Layout and label
 schema: :mod:`slsim.products.dataset`.
 
 The world is defined over the whole plane (:mod:`slsim.world`), so a
-traverse may run as far as it likes: frames on the same ``SEGMENT_M`` of
+traverse may run as far as it likes: frames on the same ``SEGMENT_M`` (8 m) of
 path share one built region of it (the terrain tiles under the carried
 terrain rectangle along the segment, their rocks, the obstacles placed on
 the path), swapped into the one Mitsuba scene of the process without
@@ -99,13 +99,15 @@ def check_dataset_dir(out: Path, scene: Scene, request: DatasetRequest) -> Path:
 #: Frames whose rover lies on the same SEGMENT_M of path share one built
 #: region of the world: the terrain tiles under the carried terrain
 #: rectangle at stations every STATION_STEP_M along the segment. Longer
-#: segments swap less often but build more triangles per swap; 4 m costs
-#: about 0.09 s per frame at the bumper's 0.2 m per frame.
-SEGMENT_M = 4.0
+#: segments swap less often but build more triangles per swap. Measured on
+#: the bumper night scene (80 frames, one process): 3.71 frames/s at 4 m,
+#: 4.18 at 8 m, 4.37 at 12 m, 3.96 at 16 m, with peak memory 1.71, 1.90,
+#: 2.18 and 2.59 GiB; 8 m stays under 2 GiB.
+SEGMENT_M = 8.0
 STATION_STEP_M = 0.25
 #: Segments per Dask task at most: a worker walks consecutive segments
 #: (reusing its tiles) and reports after each task.
-SEGMENTS_PER_TASK = 4
+SEGMENTS_PER_TASK = 2
 
 
 def segment_of(traverse, index: int) -> int:

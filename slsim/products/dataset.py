@@ -222,7 +222,7 @@ scene, the seed and i.
 ## The world
 Terrain and obstacles are defined over the whole plane from the world
 seed and built, region by region, where the rover drives: the scene's
-terrain rectangle carried with the rover along each 4 m of path. The
+terrain rectangle carried with the rover along each 8 m of path. The
 night set of a scene and its day set see the same world.
 
 ## The hazard label
