@@ -1,7 +1,8 @@
 """Labelled frames per condition (night, lunar day, Earth day), full
 1292x964 frames on this machine:
 
-* ``dataset.frame.*``: 20 consecutive labelled frames in one process --
+* ``dataset.frame.*``: 40 consecutive labelled frames in one process (one
+  8 m world segment of the bumper's traverse, the swap into the next included) --
   rover pose, world segments swapped in as the rover drives, truth, hazard
   label, render, laser-on/off frames, PNGs and records written -- against
   the bare pipeline of the same frames (``render_passes`` then
@@ -31,7 +32,7 @@ PAPER_NIGHT, PAPER_DAY = 1544, 1158
 RATES: dict[str, float] = {}
 
 
-def _frame_case(condition: str, frames: int = 20) -> Result:
+def _frame_case(condition: str, frames: int = 40) -> Result:
     from slsim.camera.frames import expose_frames
     from slsim.config import load_scene
     from slsim.pipeline.dataset import DatasetRequest, FrameMaker, frame_seeds, posed_rig, segment_of, write_frame

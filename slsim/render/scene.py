@@ -27,6 +27,7 @@ aperture really collects.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -94,8 +95,10 @@ class RenderScene:
 
     # ------------------------------------------------------------------ world
     def _adopt(self, world: WorldModel) -> None:
-        #: The world rendered now; its objects by name (what ray casts name).
-        self.world = world
+        #: The world rendered now, without its meshes (Mitsuba holds the
+        #: geometry; a long traverse need not keep two copies of a region);
+        #: its objects by name (what ray casts name).
+        self.world = replace(world, bodies=[replace(b, mesh=None, albedo_scale=None) for b in world.bodies])
         self.objects = world.objects()
         #: Merged bodies: (first faces, part names) to name a hit by its face.
         self._parts = {b.name: (np.array([p.first_face for p in b.parts]), [p.name for p in b.parts])
