@@ -309,10 +309,21 @@ def test_a_running_scheduler_takes_the_frames(renderer, tmp_path, scene_dir):
     distributed = pytest.importorskip("distributed")
     scene = _scene_file(tmp_path, scene_dir)
     assert _run(scene, "-o", tmp_path / "one", "--frames", 2, "--seed", 6)[0] == 0
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
-                                  dashboard_address=None) as cluster:
-        code, out = _run(scene, "-o", tmp_path / "remote", "--frames", 2, "--seed", 6,
-                         "--scheduler", cluster.scheduler_address)
+    import drjit as dr
+
+    from slsim.camera import noise
+
+    threads = (dr.thread_count(), noise.THREADS)
+    try:
+        with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                      dashboard_address=None) as cluster:
+            code, out = _run(scene, "-o", tmp_path / "remote", "--frames", 2, "--seed", 6,
+                             "--scheduler", cluster.scheduler_address)
+        # The worker (in this process) ran with its own single thread.
+        assert (dr.thread_count(), noise.THREADS) == (1, 1)
+    finally:
+        dr.set_thread_count(threads[0])
+        noise.THREADS = threads[1]
     assert code == 0, out
     assert _files(tmp_path / "remote") == _files(tmp_path / "one")
 

@@ -306,7 +306,12 @@ def make_frame_files(scene_json: str, out: str, request: DatasetRequest, indices
     """Make and write frames ``indices`` (what a worker runs; everything it
     takes is plain data, so it can run in any process), skipping frames
     already done (a retried task). The world builder and the Mitsuba scene
-    are built once per process and kept."""
+    are built once per process and kept. ``threads`` sets Mitsuba's (and
+    the noise sampler's) thread count; on a Dask worker of a cluster started
+    by hand it defaults to the worker's own thread count, so workers
+    sharing a machine do not oversubscribe its cores."""
+    if threads is None:
+        threads = _dask_worker_threads()
     if threads:
         import drjit as dr
 
@@ -323,6 +328,16 @@ def make_frame_files(scene_json: str, out: str, request: DatasetRequest, indices
             record, payload = maker.make(index)
             write_frame(Path(out), index, record, payload, request)
     return list(indices)
+
+
+def _dask_worker_threads() -> int | None:
+    """Threads of the Dask worker running this task, or None outside one."""
+    try:
+        from distributed import get_worker
+
+        return int(get_worker().state.nthreads)
+    except (ImportError, ValueError, AttributeError):
+        return None
 
 
 def _in_process(scene_json, out, request, todo):
