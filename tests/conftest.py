@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from support import ROOT, SCENES, load
+from support import ROOT, SCENES, load, with_overrides
 
 
 class SceneKit:
@@ -28,16 +28,9 @@ class SceneKit:
     def variant(name: str, **overrides):
         """A shipped scene on flat ground (``world: {seed: 0}``) with dotted
         overrides, e.g. ``variant("pixl_dense", **{"leds.enabled": True})``."""
-        from slsim.config.models import Scene
-
         raw = load(name).model_dump()
         raw["world"] = {"seed": 0}
-        for path, value in overrides.items():
-            node, keys = raw, path.split(".")
-            for k in keys[:-1]:
-                node = node[int(k)] if k.isdigit() else node[k]
-            node[int(keys[-1]) if keys[-1].isdigit() else keys[-1]] = value
-        return Scene.model_validate(raw)
+        return with_overrides(raw, overrides)
 
     @staticmethod
     def small(scene, width: int, height: int, keep_fov: bool = True):

@@ -14,6 +14,19 @@ def load(name: str):
     return load_scene(SCENES / f"{name}.yaml")
 
 
+def with_overrides(raw: dict, overrides: dict):
+    """A scene from its dumped dict ``raw`` with dotted-path ``overrides``
+    (``{"world.terrain_mesh.grid_spacing_m": 0.05}``; digits index lists)."""
+    from slsim.config.models import Scene
+
+    for path, value in overrides.items():
+        node, keys = raw, path.split(".")
+        for k in keys[:-1]:
+            node = node[int(k)] if k.isdigit() else node[k]
+        node[int(keys[-1]) if keys[-1].isdigit() else keys[-1]] = value
+    return Scene.model_validate(raw)
+
+
 def detector_model(**overrides):
     """A plain test detector: 2e4 e- well, 10 e- read noise, K = 0.2 DN/e-,
     20 DN offset, 12 bits, no fixed patterns; ``overrides`` replace fields."""

@@ -13,21 +13,14 @@ from slsim.world import WorldBuilder
 from slsim.world.field import TerrainField
 from slsim.world.obstacles import ObstacleField, cell_size_m
 from slsim.world.path import distance_to_path_m, path_point
-from tests.support import load
+from support import load, with_overrides
 
 
 def _coarse(scene_kit=None, **overrides):
     """The shipped bumper scene, its own world on a 5 cm lattice (cheap
     tiles), with dotted overrides."""
-    from slsim.config.models import Scene
-
-    raw = load("bumper_night_1p2m").model_dump()
-    for path, value in {"world.terrain_mesh.grid_spacing_m": 0.05, **overrides}.items():
-        node, keys = raw, path.split(".")
-        for k in keys[:-1]:
-            node = node[k]
-        node[keys[-1]] = value
-    return Scene.model_validate(raw)
+    return with_overrides(load("bumper_night_1p2m").model_dump(),
+                          {"world.terrain_mesh.grid_spacing_m": 0.05, **overrides})
 
 
 def test_a_tile_is_the_same_whatever_region_builds_it(scene_kit):

@@ -319,7 +319,7 @@ class WorldBuilder:
             hi = np.array([self.terrain.tile_bounds(i, j)[1::2] for i, j in tiles]).max(axis=0)
         else:
             bodies.append(_flat_body(scene, "terrain", centre, plane))
-            corners = np.vstack([carried_rectangle_or_point(scene, s) for s in stations])
+            corners = np.vstack([_station_extent(scene, s) for s in stations])
             lo, hi = corners.min(axis=0), corners.max(axis=0)
         pits = self.terrain.pits_near(lo[0], hi[0], lo[1], hi[1]) if self.terrain is not None else []
         if self.obstacles is not None:
@@ -333,7 +333,7 @@ class WorldBuilder:
         return WorldModel(bodies, height, pits, self.terrain)
 
 
-def carried_rectangle_or_point(scene: Scene, station) -> np.ndarray:
+def _station_extent(scene: Scene, station) -> np.ndarray:
     """The carried rectangle, or on the flat-world route (no rectangle) the
     view's reach around the station."""
     if scene.world.terrain_mesh is not None:
