@@ -1,4 +1,4 @@
-"""Heightfields: fractal roughness and craters on a grid; to meshes."""
+"""Heightfields: fractal roughness and craters on a grid, and grid meshes."""
 
 from __future__ import annotations
 
@@ -18,9 +18,6 @@ class Heightfield:
     z_m: np.ndarray
     #: Per-vertex albedo factor (variegation), same shape as z.
     albedo_scale: np.ndarray
-
-    def to_mesh(self) -> trimesh.Trimesh:
-        return grid_mesh(*np.meshgrid(self.x_m, self.y_m), self.z_m)
 
 
 def grid_mesh(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> trimesh.Trimesh:
