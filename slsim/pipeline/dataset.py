@@ -331,7 +331,12 @@ def make_frame_files(scene_json: str, out: str, request: DatasetRequest, indices
 
 
 def _dask_worker_threads() -> int | None:
-    """Threads of the Dask worker running this task, or None outside one."""
+    """Threads of the Dask worker running this task, or None outside one
+    (without importing Dask into a run that does not use it)."""
+    import sys
+
+    if "distributed" not in sys.modules:
+        return None
     try:
         from distributed import get_worker
 
@@ -347,8 +352,9 @@ def _in_process(scene_json, out, request, todo):
 
 def _on_dask(scene_json, out, request, chunks, workers, scheduler):
     """Chunks of frames as Dask tasks, on a local cluster of ``workers``
-    processes (one Mitsuba thread each when they share this machine's
-    cores) or on the ``distributed`` scheduler at ``scheduler``. A task
+    processes (cores / ``workers`` Mitsuba threads each) or on the
+    ``distributed`` scheduler at ``scheduler`` (each worker its own thread
+    count). A task
     whose worker dies is rerun elsewhere; its files are written
     atomically, so nothing is lost or half-written."""
     import os
