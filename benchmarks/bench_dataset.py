@@ -8,6 +8,8 @@
   the bare pipeline of the same frames (``render_passes`` then
   ``expose_frames`` at the same poses in the same world regions, the
   swaps untimed: nothing built, labelled or written).
+* ``dataset.night_region``: entering a night segment (world built and
+  swapped in) on the ground its beams can light against the whole region.
 * ``dataset.workers.*``: a whole set on 2 local Dask workers (1 thread
   each) against one process (2 threads), start-up included: the frame rate
   the CLI gives, the scaling efficiency, the peak memory of a worker, and
@@ -35,19 +37,20 @@ RATES: dict[str, float] = {}
 def _frame_case(condition: str, frames: int = 40) -> Result:
     from slsim.camera.frames import expose_frames
     from slsim.config import load_scene
-    from slsim.pipeline.dataset import DatasetRequest, FrameMaker, frame_seeds, posed_rig, segment_of, write_frame
+    from slsim.pipeline import dataset
+    from slsim.pipeline.dataset import DatasetRequest, frame_seeds, posed_rig, segment_of, written_frames
     from slsim.render.passes import render_passes
 
     scene = load_scene(SCENES[condition])
-    request = DatasetRequest(frames=frames, seed=1, reference_frames=True)
-    maker = FrameMaker(scene, request)
+    request = DatasetRequest(frames=frames + 1, seed=1, reference_frames=True)
+    scene_json = scene.model_dump_json()
     out = Path(tempfile.mkdtemp())
     try:
-        record, payload = maker.make(0)  # build the world, compile kernels
+        list(written_frames(scene_json, out, request, [0]))  # build the world, compile kernels
+        maker = dataset._MAKERS[scene_json]
         t0 = time.perf_counter()
-        for i in range(1, frames + 1):
-            record, payload = maker.make(i)
-            write_frame(out, i, record, payload, request)
+        for _ in written_frames(scene_json, out, request, list(range(1, frames + 1))):
+            pass
         t_slsim = (time.perf_counter() - t0) / frames
         t_bare = 0.0
         for i in range(1, frames + 1):
@@ -87,6 +90,35 @@ def _workers_case(condition: str, frames: int) -> Result:
         figure += f"; Fig. 13 set (1544 night + 1158 day) in {minutes:.1f} min at the faster configuration"
     return Result(f"dataset.workers.{condition}", figure, times[2] / frames, times[1] / frames,
                   "one process, 2 Mitsuba threads (per frame)")
+
+
+def _region_case() -> Result:
+    """Entering night segments 1 and 2 (build + swap) on the beams' lit
+    region against the whole region, in fresh processes' worth of state."""
+    from slsim.config import load_scene
+    from slsim.pipeline.dataset import DatasetRequest, FrameMaker
+
+    scene = load_scene(SCENES["night"])
+    times, triangles = {}, {}
+    for lit in (True, False):
+        maker = FrameMaker(scene, DatasetRequest(frames=200, seed=1))
+        maker.lit_regions = lit
+        maker.enter(0)  # kernels compiled, first patches made
+        t0 = time.perf_counter()
+        for k in (1, 2):
+            maker.enter(k)
+        times[lit] = (time.perf_counter() - t0) / 2
+        triangles[lit] = sum(s.primitive_count() for s in maker.rs.scene.shapes())
+        del maker
+    return Result("dataset.night_region", f"{times[True]:.2f} s per night segment swap "
+                  f"({triangles[True] / 1e6:.2f} M triangles) against {times[False]:.2f} s "
+                  f"({triangles[False] / 1e6:.2f} M) for the whole region", times[True], times[False],
+                  "the whole region's world")
+
+
+@case("dataset.night_region")
+def night_region() -> Result:
+    return _region_case()
 
 
 @case("dataset.frame.night")

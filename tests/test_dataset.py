@@ -348,3 +348,90 @@ def test_coco_export_of_a_finished_set(renderer, tmp_path, scene_dir):
         assert ann["bbox"][0] == pytest.approx(seen[:, 0].min()) and ann["bbox"][2] >= 0
     code, out = _run("export", tmp_path / "nothing", "--coco", tmp_path / "c.json")
     assert code == 2 and "not an slsim set" in out
+
+
+def _night_makers(tmp_path, scene_dir, world):
+    from slsim.config import load_scene
+    from slsim.pipeline.dataset import DatasetRequest, FrameMaker
+
+    scene = load_scene(_scene_file(tmp_path, scene_dir, world=world))
+    makers = {}
+    for lit in (True, False):
+        makers[lit] = FrameMaker(scene, DatasetRequest(frames=50, seed=3))
+        makers[lit].lit_regions = lit
+    return scene, makers
+
+
+def test_a_night_region_gives_the_frames_of_the_whole_region(renderer, tmp_path, scene_dir):
+    """Night frames built on the ground their beams can light alone: the
+    passes, dot truth and labels of 46 frames over two segments (rocks,
+    obstacles, a hole whose floor lies beyond the swath, a swap) equal
+    those of the whole region's world, from a few times fewer triangles."""
+    from slsim.pipeline.dataset import segment_of
+
+    world = GRAVEL.replace("rock_field: {density_per_m2: 0}", "rock_field: {density_per_m2: 1.0}").replace(
+        "obstacles: null", "obstacles: {share: 0.35}")
+    # The dots of frames 5-12 fall into a hole and meet its floor and far
+    # wall well beyond the swath.
+    world += "\n  holes: [{position_m: [0.0, 3.0], diameter_m: 0.8, depth_m: 0.4}]"
+    scene, makers = _night_makers(tmp_path, scene_dir, world)
+    assert makers[True].lit_regions
+    triangles, hazards = {True: [], False: []}, []
+    for i in range(46):
+        frames = {}
+        for lit, maker in makers.items():
+            frames[lit] = maker.render(i)
+            if i in (0, 45):
+                triangles[lit].append(sum(s.primitive_count() for s in maker.rs.scene.shapes()))
+        a, b = frames[True], frames[False]
+        assert a.record == b.record, i  # dot truth (positions, hits, objects) and the hazard label
+        for name in a.passes:
+            scale = max(float(b.passes[name].max()), 1.0)
+            assert np.max(np.abs(a.passes[name] - b.passes[name])) <= 1e-5 * scale, (i, name)
+        hazards.append(a.record["hazard"]["hazard"])
+    assert segment_of(scene.traverse, 45) == 1
+    assert any(hazards) and not all(hazards)
+    # Each frame's polygon holds its dots' hits a beam core away from its edge.
+    from slsim.pipeline.lit_region import lit_region
+
+    maker, in_hole = makers[True], 0
+    for i in range(4, 14):
+        beams = maker.render(i).record["dots"]["laser_laser"]["beams"]
+        hits = np.array([b["hit_m"][:2] for b in beams if b["hit"]])
+        in_hole += sum(b["class"] == "hole" for b in beams)
+        polygon = lit_region(scene, maker.body_pose, maker.ground, [i], None).polygons[0]
+        assert _inset_m(polygon, hits).min() >= 0.02, i
+    assert in_hole > 5
+    assert all(t_lit * 2 < t_full for t_lit, t_full in zip(triangles[True], triangles[False])), triangles
+
+
+def _inset_m(polygon, points):
+    """Distance of each point inside a convex polygon to its nearest edge
+    (negative outside), whichever the polygon's sense."""
+    edges = np.roll(polygon, -1, axis=0) - polygon
+    normals = np.column_stack([edges[:, 1], -edges[:, 0]]) / np.hypot(*edges.T)[:, None]
+    d = np.einsum("ek,pek->pe", normals, points[:, None, :] - polygon[None])
+    centre = np.einsum("ek,ek->e", normals, polygon.mean(axis=0) - polygon)
+    return (d * np.sign(centre)).min(axis=1)
+
+
+def test_a_deep_hole_or_ambient_light_builds_the_whole_region(renderer, tmp_path, scene_dir):
+    """The night region holds only while no ground under it lies deeper
+    than the floor its beams are followed to: a 0.8 m hole where the dots
+    land gives the whole region's world. Sunlit frames, and sets asking for
+    per-pixel truth, always see the whole region."""
+    from slsim.config import load_scene
+    from slsim.pipeline.lit_region import FLOOR_DEPTH_M, beams_only
+
+    assert FLOOR_DEPTH_M < 0.8
+    world = GRAVEL + "\n  holes: [{position_m: [0.0, 1.1], diameter_m: 0.3, depth_m: 0.8}]"
+    _, makers = _night_makers(tmp_path, scene_dir, world)
+    counts = {}
+    for lit, maker in makers.items():
+        maker.enter(0)
+        counts[lit] = sum(s.primitive_count() for s in maker.rs.scene.shapes())
+    assert counts[True] == counts[False]
+    night = load_scene(_scene_file(tmp_path, scene_dir))
+    day = load_scene(_scene_file(tmp_path, scene_dir, base="bumper_day_1p2m"))
+    assert beams_only(night, truth_images=False)
+    assert not beams_only(night, truth_images=True) and not beams_only(day, truth_images=False)

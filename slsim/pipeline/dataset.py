@@ -30,7 +30,8 @@ from typing import Callable
 import numpy as np
 
 from slsim.config.models import Scene
-from slsim.pipeline.hazard import HazardLabel, hazard_label, swath_points
+from slsim.pipeline.hazard import HazardLabel, frame_swath, hazard_label
+from slsim.pipeline.lit_region import beams_only, lit_region
 from slsim.pipeline.traverse import RoverPose, frame_time_s, posed_rig, rover_pose
 from slsim.products import dataset as layout
 from slsim.products.atomic import OutputError, check_output_dir, committed_files
@@ -129,6 +130,17 @@ def segment_stations(traverse, k: int) -> list[tuple[float, float, float]]:
     return out
 
 
+def segment_frames(traverse, k: int) -> list[int]:
+    """The frames on segment ``k`` and the frame either side of them (whose
+    labels mark the transitions of its end frames); [] if none lies on it."""
+    if traverse.speed_m_per_s == 0:
+        return [0, 1] if k == 0 else []
+    length = traverse.speed_m_per_s / traverse.frame_rate_hz
+    first, last = math.floor(k * SEGMENT_M / length) - 2, math.ceil((k + 1) * SEGMENT_M / length) + 2
+    mine = [i for i in range(max(0, first), last + 1) if segment_of(traverse, i) == k]
+    return list(range(max(0, mine[0] - 1), mine[-1] + 2)) if mine else []
+
+
 def frame_chunks(traverse, todo: list[int], workers: int) -> list[list[int]]:
     """Frames in runs of consecutive segments (a worker builds each region
     once and reuses the tiles the next one shares): at most
@@ -166,6 +178,9 @@ class FrameMaker:
         self.body_pose = rig_pose(scene.rig)
         tr = scene.traverse
         self.step_m = tr.speed_m_per_s / tr.frame_rate_hz
+        #: Night frames lit by the beams alone build only the ground their
+        #: light reaches (:mod:`slsim.pipeline.lit_region`): the same frames.
+        self.lit_regions = beams_only(scene, request.truth_images)
 
     def enter(self, segment: int) -> None:
         """Build (or swap in) the world region of ``segment``."""
@@ -173,7 +188,11 @@ class FrameMaker:
 
         if segment == self.segment:
             return
-        world = self.builder.build(segment_stations(self.scene.traverse, segment))
+        lit = None
+        if self.lit_regions:
+            lit = lit_region(self.scene, self.body_pose, self.ground,
+                             segment_frames(self.scene.traverse, segment), self.request.motion_blur_s)
+        world = self.builder.build(segment_stations(self.scene.traverse, segment), lit)
         if self.rs is None:
             self.rs = RenderScene(self.scene, world)
         else:
@@ -195,15 +214,11 @@ class FrameMaker:
         return self._labels[key]
 
     def _label(self, index: int) -> HazardLabel:
-        from slsim.render.builder import beam_state
         from slsim.render.raycast import cast_down
-        from slsim.rig import intersect_plane
 
         rover = self.rover(index)
-        pose, up = posed_rig(self.body_pose, rover), rover.rotation()[:, 2]
-        flat = np.vstack([intersect_plane(st.origins_m[0], st.directions, rover.position_m, up)
-                          for st in (beam_state(p, pose) for p in self.scene.projectors)])
-        points = swath_points(flat, rover, self.step_m)
+        up = rover.rotation()[:, 2]
+        points = frame_swath(self.scene, self.body_pose, rover, self.step_m)
         heights, surfaces = cast_down(self.rs, points, up)
         h = self.scene.hazard.min_obstacle_height_m if self.scene.hazard else math.inf
         surface_points = points + np.nan_to_num(heights)[:, None] * up
@@ -238,14 +253,17 @@ class FrameMaker:
     def make(self, index: int) -> tuple[dict, dict]:
         """Render, expose and label frame ``index``: (record without files,
         {role: (writer, payload)})."""
-        from slsim.camera.frames import expose_frames
+        return self.expose(self.render(index))
 
+    def render(self, index: int) -> RenderedFrame:
+        """Everything of frame ``index`` that needs the Mitsuba scene: its
+        passes, dot truth, labels and truth images (the scene is the
+        process's own, so this runs on one thread)."""
         self.enter(segment_of(self.scene.traverse, index))
         rover = self.rover(index)
         self.rs.set_pose(posed_rig(self.body_pose, rover))
         render_seed, noise_seed = frame_seeds(self.request.seed, index)
         passes = self._passes(rover, render_seed)
-        pair = expose_frames(self.scene, passes.images, seed=noise_seed)
         mine = self.label(index)
         # An obstacle's edge: the previous or the next frame is labelled otherwise.
         transition = any(self.label(j).hazard != mine.hazard for j in (index - 1, index + 1) if j >= 0)
@@ -259,20 +277,45 @@ class FrameMaker:
             "rover": {"x_m": rover.x_m, "y_m": rover.y_m, "z_m": rover.z_m, "heading_deg": rover.heading_deg,
                       "pitch_deg": rover.pitch_deg, "roll_deg": rover.roll_deg},
             "sun": None if sun is None else {"elevation_deg": sun.elevation_deg, "azimuth_deg": sun.azimuth_deg},
-            "exposure_s": pair.exposure_s,
+            "exposure_s": None,  # set by expose()
             "hazard": mine.to_record(transition),
             "dots": dots,
         }
+        truth = None
+        if self.request.truth_images:
+            truth, record["truth_objects"] = self.truth_images()
+        return RenderedFrame(index, record, passes.images, noise_seed, truth)
+
+    def expose(self, frame: RenderedFrame) -> tuple[dict, dict]:
+        """The laser-on/off frames of a rendered frame and what to write
+        (numpy only: may run beside the next frame's render)."""
+        from slsim.camera.frames import expose_frames
+
+        pair = expose_frames(self.scene, frame.passes, seed=frame.noise_seed)
+        record = dict(frame.record, exposure_s=pair.exposure_s)
         bits = self.scene.camera.sensor.adc_bits
         payload = {"frame": (write_dn_frame, (pair.laser_on.dn, bits, "PNG"))}
         if self.request.reference_frames:
             payload["reference"] = (write_dn_frame, (pair.laser_off.dn, bits, "PNG"))
         if self.request.exr:
-            payload["passes"] = (write_passes_exr, (passes.images,))
-        if self.request.truth_images:
-            images, record["truth_objects"] = self.truth_images()
-            payload["truth"] = (write_passes_exr, (images,))
+            payload["passes"] = (write_passes_exr, (frame.passes,))
+        if frame.truth is not None:
+            payload["truth"] = (write_passes_exr, (frame.truth,))
         return record, payload
+
+
+@dataclass(frozen=True)
+class RenderedFrame:
+    """A frame whose Mitsuba work is done (:meth:`FrameMaker.render`)."""
+
+    index: int
+    #: The label record, but for its exposure and files.
+    record: dict
+    #: Passes by name, e-/s per pixel.
+    passes: dict
+    noise_seed: int
+    #: Per-pixel truth images by name, or None.
+    truth: dict | None
 
 
 def write_frame(out: Path, index: int, record: dict, payload: dict, request: DatasetRequest) -> None:
@@ -319,15 +362,42 @@ def make_frame_files(scene_json: str, out: str, request: DatasetRequest, indices
 
         dr.set_thread_count(threads)
         noise.THREADS = threads  # the keyed sampler's threads, too
+    for _ in written_frames(scene_json, out, request, indices):
+        pass
+    return list(indices)
+
+
+def written_frames(scene_json: str, out: str, request: DatasetRequest, indices: list[int]):
+    """Make and write frames ``indices`` not done yet, yielding each index
+    once its files are in place (all of them, done or skipped). Frame i is
+    exposed and written on a second thread while frame i + 1 renders
+    (numpy, zlib and file writes release the GIL); an interrupt waits for
+    the frame being written, whose files are atomic anyway."""
+    from concurrent.futures import ThreadPoolExecutor
+
     maker = _MAKERS.get(scene_json)
     if maker is None or maker.request != request:
         _MAKERS.clear()
         maker = _MAKERS[scene_json] = FrameMaker(Scene.model_validate_json(scene_json), request)
-    for index in indices:
-        if not layout.frame_done(Path(out), index):
-            record, payload = maker.make(index)
-            write_frame(Path(out), index, record, payload, request)
-    return list(indices)
+    out = Path(out)
+
+    def expose_and_write(frame: RenderedFrame) -> int:
+        record, payload = maker.expose(frame)
+        write_frame(out, frame.index, record, payload, request)
+        return frame.index
+
+    with ThreadPoolExecutor(1, thread_name_prefix="slsim-write") as pool:
+        pending = None
+        for index in indices:
+            if layout.frame_done(out, index):
+                yield index
+                continue
+            frame = maker.render(index)
+            if pending is not None:
+                yield pending.result()
+            pending = pool.submit(expose_and_write, frame)
+        if pending is not None:
+            yield pending.result()
 
 
 def _dask_worker_threads() -> int | None:
@@ -346,8 +416,8 @@ def _dask_worker_threads() -> int | None:
 
 
 def _in_process(scene_json, out, request, todo):
-    for i in todo:
-        yield make_frame_files(scene_json, str(out), request, [i])
+    for i in written_frames(scene_json, str(out), request, todo):
+        yield [i]
 
 
 def _on_dask(scene_json, out, request, chunks, workers, scheduler):

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from slsim.pipeline.traverse import RoverPose
+from slsim.pipeline.traverse import RoverPose, posed_rig
 
 #: Sampling step of the swath [m].
 HAZARD_GRID_M = 0.01
@@ -39,6 +39,19 @@ class HazardLabel:
     def to_record(self, transition: bool) -> dict:
         return {"hazard": self.hazard, "max_height_m": self.max_height_m, "min_height_m": self.min_height_m,
                 "obstacle": self.obstacle, "obstacle_class": self.obstacle_class, "transition": transition}
+
+
+def frame_swath(scene, body_pose, rover: RoverPose, depth_m: float) -> np.ndarray:
+    """The swath grid (:func:`swath_points`) of the rig ``body_pose`` (body
+    frame) on a rover at ``rover``: from where its beams meet the wheels'
+    plane."""
+    from slsim.render.builder import beam_state
+    from slsim.rig import intersect_plane
+
+    pose, up = posed_rig(body_pose, rover), rover.rotation()[:, 2]
+    flat = np.vstack([intersect_plane(st.origins_m[0], st.directions, rover.position_m, up)
+                      for st in (beam_state(p, pose) for p in scene.projectors)])
+    return swath_points(flat, rover, depth_m)
 
 
 def swath_points(flat_hits_m: np.ndarray, rover: RoverPose, depth_m: float,

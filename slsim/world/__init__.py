@@ -10,6 +10,6 @@ region of a long traverse. Nothing here imports Mitsuba; the render stage
 hands these meshes to it in memory.
 """
 
-from slsim.world.build import Body, WorldBuilder, WorldModel, build_world, ground_height
+from slsim.world.build import Body, LitRegion, WorldBuilder, WorldModel, build_world, ground_height
 
-__all__ = ["Body", "WorldBuilder", "WorldModel", "build_world", "ground_height"]
+__all__ = ["Body", "LitRegion", "WorldBuilder", "WorldModel", "build_world", "ground_height"]

@@ -157,25 +157,64 @@ def carried_rectangle(scene: Scene, station: tuple[float, float, float]) -> np.n
 
 
 def region_tiles(terrain: TerrainField, scene: Scene, stations) -> list[tuple[int, int]]:
-    """Tiles that touch the carried rectangle at any of ``stations``, sorted
-    (separating-axis test of each tile square against each rectangle)."""
+    """Tiles that touch the carried rectangle at any of ``stations``, sorted."""
+    return polygon_tiles(terrain, [carried_rectangle(scene, st) for st in stations])
+
+
+def polygon_tiles(terrain: TerrainField, polygons) -> list[tuple[int, int]]:
+    """Tiles that touch any of the convex plan-view ``polygons`` ((K, 2)
+    world-frame vertices in order, either sense), sorted (separating-axis
+    test of each tile square against each polygon)."""
     t = terrain.tile_m
     found = set()
-    for st in stations:
-        corners = carried_rectangle(scene, st)
+    for corners in polygons:
+        corners = np.asarray(corners, float)
         i0, j0 = np.floor(corners.min(axis=0) / t).astype(int)
         i1, j1 = np.floor(corners.max(axis=0) / t).astype(int)
         I, J = np.meshgrid(np.arange(i0, i1 + 1), np.arange(j0, j1 + 1))
         I, J = I.ravel(), J.ravel()
         squares = np.stack([np.column_stack([I + a, J + b]) * t for a, b in ((0, 0), (1, 0), (1, 1), (0, 1))], 1)
-        keep = np.ones(len(I), bool)
-        for axis in (corners[1] - corners[0], corners[3] - corners[0]):
-            axis = axis / np.linalg.norm(axis)
-            rect = corners @ axis
-            proj = squares @ axis
-            keep &= (proj.max(axis=1) >= rect.min()) & (proj.min(axis=1) <= rect.max())
+        keep = _polygon_overlaps(corners, squares)
         found.update(zip(I[keep].tolist(), J[keep].tolist()))
     return sorted(found, key=lambda ij: (ij[1], ij[0]))
+
+
+def _polygon_overlaps(polygon: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """Which axis-aligned ``boxes`` ((M, 4, 2) corners) overlap the convex
+    ``polygon`` ((K, 2)): no separating axis among the x, y axes and the
+    polygon's edge normals."""
+    edges = np.roll(polygon, -1, axis=0) - polygon
+    axes = [np.array([1.0, 0.0]), np.array([0.0, 1.0])]
+    axes += [np.array([-e[1], e[0]]) / np.hypot(*e) for e in edges if np.hypot(*e) > 0]
+    keep = np.ones(len(boxes), bool)
+    for axis in axes:
+        shape, proj = polygon @ axis, boxes @ axis
+        keep &= (proj.max(axis=1) >= shape.min()) & (proj.min(axis=1) <= shape.max())
+    return keep
+
+
+@dataclass(frozen=True)
+class LitRegion:
+    """Where light can reach the world in the frames a region serves, when
+    nothing but the rig's own beams lights it (night, direct light only):
+    convex plan-view polygons (world frame) that hold the camera, the
+    projectors, every beam's lit core until the beam lies ``floor_depth_m``
+    below the terrain plane, and the hazard swaths.
+
+    Every ray that decides a pixel of such a frame lies inside one of the
+    polygons: a camera ray up to a lit point, the shadow ray from it back
+    to its projector, the truth and label casts. A camera ray whose first
+    hit is outside them sees unlit ground, black whatever lies there; a ray
+    that leaves a convex polygon never re-enters it. So the terrain under
+    the polygons gives the very frames of the whole region, as long as
+    nothing there lies deeper than ``floor_depth_m`` (then each beam meets
+    the ground inside its polygon) and the polygons stay over the region's
+    terrain (never over the backstop). :meth:`WorldBuilder.build` checks
+    both and builds the whole region where either fails.
+    """
+
+    polygons: tuple[np.ndarray, ...]
+    floor_depth_m: float
 
 
 def _tiles_body(scene: Scene, terrain: TerrainField, tiles) -> Body:
@@ -290,10 +329,12 @@ class WorldBuilder:
     def ground(self):
         return self.terrain.height_at if self.terrain is not None else _plane_height(self.scene)
 
-    def build(self, stations=(ORIGIN_STATION,)) -> WorldModel:
+    def build(self, stations=(ORIGIN_STATION,), lit: LitRegion | None = None) -> WorldModel:
         """The world around a rover at ``stations`` ((x, y, heading_deg)
         each): the terrain tiles under their carried rectangles (or a flat
-        plane), the rocks standing on them, and a backstop."""
+        plane), the rocks standing on them, and a backstop. With ``lit``,
+        only the part of that region the light of :class:`LitRegion` can
+        reach, where its conditions hold (else the whole region)."""
         scene = self.scene
         if scene.world.target is not None:
             return WorldModel(_pixl_target(scene))
@@ -303,18 +344,21 @@ class WorldBuilder:
         bodies, rocks, drop = [], [], 0.0
         if self.terrain is not None:
             tiles = region_tiles(self.terrain, scene, stations)
-            terrain = _tiles_body(scene, self.terrain, tiles)
+            terrain = self._lit_terrain(tiles, lit, plane) if lit is not None else None
+            if terrain is None:
+                lit, terrain = None, _tiles_body(scene, self.terrain, tiles)
             v = terrain.mesh.vertices
             # Lowest point of the terrain relative to its mean plane (not the
             # lowest height minus the plane's lowest, which differ on a slope).
             drop = float(np.min(v[:, 2] - plane(v[:, 0], v[:, 1])))
             bodies += [terrain, _flat_body(scene, "backstop", centre, plane, drop - BACKSTOP_DEPTH_M, "backstop")]
-            for i, j in tiles:
-                for r in self.terrain.field_rocks(i, j):
-                    meshes = make_rock(r.rock_class, np.random.default_rng(list(r.shape_seed)),
-                                       r.size_m)
-                    rocks.append((r.name, r.rock_class, _place(meshes, r.x_m, r.y_m, float(height(r.x_m, r.y_m)),
-                                                                r.yaw_deg, 0.2), r.albedo))
+            field = [r for i, j in tiles for r in self.terrain.field_rocks(i, j)]
+            if lit is not None:
+                field = [r for r, k in zip(field, _near(lit, [(r.x_m, r.y_m, r.size_m) for r in field])) if k]
+            for r in field:
+                meshes = make_rock(r.rock_class, np.random.default_rng(list(r.shape_seed)), r.size_m)
+                rocks.append((r.name, r.rock_class, _place(meshes, r.x_m, r.y_m, float(height(r.x_m, r.y_m)),
+                                                            r.yaw_deg, 0.2), r.albedo))
             lo = np.array([self.terrain.tile_bounds(i, j)[::2] for i, j in tiles]).min(axis=0)
             hi = np.array([self.terrain.tile_bounds(i, j)[1::2] for i, j in tiles]).max(axis=0)
         else:
@@ -323,14 +367,62 @@ class WorldBuilder:
             lo, hi = corners.min(axis=0), corners.max(axis=0)
         pits = self.terrain.pits_near(lo[0], hi[0], lo[1], hi[1]) if self.terrain is not None else []
         if self.obstacles is not None:
-            for o in self.obstacles.near(lo[0], hi[0], lo[1], hi[1]):
-                if o.is_rock and lo[0] <= o.x_m <= hi[0] and lo[1] <= o.y_m <= hi[1]:
-                    rocks.append((o.name, o.kind, _obstacle_rock(o, height), o.albedo))
+            placed = [o for o in self.obstacles.near(lo[0], hi[0], lo[1], hi[1])
+                      if o.is_rock and lo[0] <= o.x_m <= hi[0] and lo[1] <= o.y_m <= hi[1]]
+            if lit is not None:
+                placed = [o for o, k in zip(placed, _near(lit, [(o.x_m, o.y_m, o.reach_m) for o in placed])) if k]
+            rocks += [(o.name, o.kind, _obstacle_rock(o, height), o.albedo) for o in placed]
+        if lit is not None and rocks:
+            bounds = np.array([r[2].bounds[:, :2] for r in rocks])
+            keep = _boxes_touch(lit, bounds[:, 0, 0], bounds[:, 1, 0], bounds[:, 0, 1], bounds[:, 1, 1])
+            rocks = [r for r, k in zip(rocks, keep) if k]
         # Half a metre under the backstop (or the flat ground) at the centre.
         under = float(plane(centre[0], centre[1])) + (drop - BACKSTOP_DEPTH_M if self.terrain is not None else 0.0)
         bodies.append(_merged_rocks(scene, rocks, (centre[0], centre[1], under - 0.5)))
         bodies += _placed_rocks(scene, height)
         return WorldModel(bodies, height, pits, self.terrain)
+
+    def _lit_terrain(self, tiles, lit: LitRegion, plane) -> Body | None:
+        """The terrain of the region's ``tiles`` under ``lit``'s polygons, or
+        None where :class:`LitRegion`'s conditions fail (a polygon reaches
+        beyond the region, or the ground there lies deeper than its floor)."""
+        touched = polygon_tiles(self.terrain, lit.polygons)
+        if not set(touched) <= set(tiles):
+            return None
+        body = _tiles_body(self.scene, self.terrain, touched)
+        v = body.mesh.vertices
+        if float(np.min(v[:, 2] - plane(v[:, 0], v[:, 1]))) < -lit.floor_depth_m:
+            return None
+        return body
+
+
+#: A rock is placed (and its ground height looked up) for a lit region
+#: only if a polygon comes within this many times its nominal size of its
+#: centre; placed, it is kept if its bounding box touches one.
+PREFILTER_REACH = 1.5
+
+
+def _near(lit: LitRegion, rocks: list[tuple[float, float, float]]) -> np.ndarray:
+    """Which rocks ((x, y, nominal size) each) may reach a polygon of ``lit``."""
+    if not rocks:
+        return np.zeros(0, bool)
+    x, y, size = np.array(rocks, float).T
+    r = PREFILTER_REACH * size
+    return _boxes_touch(lit, x - r, x + r, y - r, y + r)
+
+
+def _boxes_touch(lit: LitRegion, x0, x1, y0, y1) -> np.ndarray:
+    """Which boxes [x0, x1] x [y0, y1] (arrays) overlap a polygon of ``lit``."""
+    boxes = np.stack([np.column_stack([x0, y0]), np.column_stack([x1, y0]),
+                      np.column_stack([x1, y1]), np.column_stack([x0, y1])], axis=1)
+    hit = np.zeros(len(boxes), bool)
+    lo, hi = boxes.min(axis=1), boxes.max(axis=1)
+    for polygon in lit.polygons:
+        polygon = np.asarray(polygon, float)
+        maybe = ~hit & np.all(lo <= polygon.max(axis=0), axis=1) & np.all(hi >= polygon.min(axis=0), axis=1)
+        if maybe.any():
+            hit[maybe] = _polygon_overlaps(polygon, boxes[maybe])
+    return hit
 
 
 def _station_extent(scene: Scene, station) -> np.ndarray:

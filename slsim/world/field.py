@@ -51,7 +51,9 @@ FBM_HALF_M = 2.0
 #: Random streams of the world seed (one per kind of feature).
 STREAM_FBM, STREAM_CRATERS, STREAM_GRAVEL, STREAM_ROCKS = 11, 12, 13, 14
 #: Tiles, fBm patches and tiles' feature lists kept per process.
-TILE_CACHE, PATCH_CACHE, FEATURE_CACHE = 256, 12, 2048
+#: A segment of path needs about 12 patches; twice that keeps a night
+#: region's walk (rover poses first, then tiles) from recomputing any.
+TILE_CACHE, PATCH_CACHE, FEATURE_CACHE = 256, 24, 2048
 
 
 def zigzag(k: int) -> int:
