@@ -33,12 +33,8 @@ $(STAMP): pyproject.toml | $(PY)
 
 demo: setup
 	$(VENV)/bin/slsim design scenes/bumper_night_1p2m.yaml
-	$(VENV)/bin/slsim design scenes/bumper_day_1p2m.yaml
-	$(VENV)/bin/slsim budget scenes/pixl_sparse.yaml
-	$(VENV)/bin/slsim budget scenes/lunar_polar_day.yaml
-	$(VENV)/bin/slsim render scenes/lunar_polar_day.yaml -o out/lunar_polar_day --expose
-	@echo "preview: out/lunar_polar_day/preview.png (passes: out/lunar_polar_day/passes.exr;" \
-	      "camera frames: out/lunar_polar_day/frame.png, reference.png)"
+	$(VENV)/bin/slsim fig13 -o out/demo --frames 24
+	@echo "frames: out/demo/*/frames/ (labels: out/demo/*/labels.jsonl)"
 
 test: setup
 	$(PY) -m pytest -q

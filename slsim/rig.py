@@ -108,6 +108,11 @@ def beam_directions_projector(projector: Projector, wavelength_nm: float | None 
     return d @ toe.T
 
 
+def beam_directions_rover(projector: Projector, pose: RigPose) -> np.ndarray:
+    """Unit beam directions (N, 3) of ``projector`` carried by the rig at ``pose``."""
+    return beam_directions_projector(projector) @ pose.camera_to_rover.T
+
+
 def central_ground_point(rig: Rig) -> np.ndarray:
     """Where the optical axis meets flat ground: (0, r sin theta, 0) before yaw."""
     pose = rig_pose(rig)

@@ -10,6 +10,9 @@ from __future__ import annotations
 
 import math
 
+# Eq. 7-8 live with the other triangulation the detector needs too.
+from slsim.physics.triangulation import height_change_m, min_disparity_px, range_change_m  # noqa: F401
+
 
 def focal_length_px(focal_length_m: float, pixel_pitch_m: float) -> float:
     """Focal length expressed in pixels, f / p."""
@@ -20,24 +23,6 @@ def pixel_footprint_m2(slant_range_m: float, focal_px: float) -> float:
     """[SEED000] Eq. 5: S(r) = r^2 / f^2, ground area seen by one pixel
     (on a plane normal to the line of sight), f in pixels."""
     return slant_range_m**2 / focal_px**2
-
-
-def range_change_m(disparity_px: float, slant_range_m: float, baseline_m: float, focal_px: float) -> float:
-    """[SEED000] Eq. 7: dr = r^2 / (b f) * dd, with f and dd in pixels."""
-    return slant_range_m**2 / (baseline_m * focal_px) * disparity_px
-
-
-def height_change_m(disparity_px: float, slant_range_m: float, baseline_m: float,
-                    focal_px: float, pitch_deg: float) -> float:
-    """[SEED000] Eq. 8: dh = dr cos(theta) = r^2 / (b f) * dd * cos(theta)."""
-    return range_change_m(disparity_px, slant_range_m, baseline_m, focal_px) * math.cos(math.radians(pitch_deg))
-
-
-def min_disparity_px(obstacle_height_m: float, slant_range_m: float, baseline_m: float,
-                     focal_px: float, pitch_deg: float) -> float:
-    """[SEED000] Eq. 8 solved for dd: the disparity an obstacle of height dh
-    produces, dd = dh b f / (r^2 cos(theta))."""
-    return obstacle_height_m * baseline_m * focal_px / (slant_range_m**2 * math.cos(math.radians(pitch_deg)))
 
 
 def ground_distance_m(slant_range_m: float, pitch_deg: float) -> float:

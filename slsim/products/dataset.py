@@ -240,6 +240,19 @@ above the plane or lies that far below it.
 COCO_CATEGORIES = ("clear", "hazard")
 
 
+def read_finished_set(out: Path) -> tuple[dict, list[dict]]:
+    """(``dataset.json``, the records of ``labels.jsonl``) of a finished set."""
+    out = Path(out)
+    try:
+        manifest = json.loads((out / MANIFEST).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        raise ValueError(f"{out}: not an slsim set (no readable {MANIFEST})") from None
+    if not manifest.get("complete"):
+        raise ValueError(f"{out}: the set is not finished (run slsim dataset again to finish it)")
+    lines = (out / "labels.jsonl").read_text(encoding="utf-8").splitlines()
+    return manifest, [json.loads(line) for line in lines]
+
+
 def coco_annotations(out: Path) -> dict:
     """COCO keypoint annotations of a finished set: one image per frame and
     one annotation per frame whose category is its hazard label and whose
@@ -247,10 +260,7 @@ def coco_annotations(out: Path) -> dict:
     labelled, 1 labelled but hidden, 2 seen; ``num_keypoints`` counts v > 0).
     The box is the seen and hidden dots' bounding box. Custom keypoints
     need their own OKS sigmas in whatever scores them."""
-    out = Path(out)
-    manifest = json.loads((out / MANIFEST).read_text(encoding="utf-8"))
-    if not manifest.get("complete"):
-        raise ValueError(f"{out}: the set is not finished (run slsim dataset again to finish it)")
+    manifest, records = read_finished_set(out)
     sensor = manifest["identity"]["scene"]["camera"]["sensor"]
     names = []
     for projector in manifest["identity"]["scene"]["projectors"]:
@@ -260,8 +270,7 @@ def coco_annotations(out: Path) -> dict:
     categories = [{"id": i + 1, "name": n, "supercategory": "frame", "keypoints": names, "skeleton": []}
                   for i, n in enumerate(COCO_CATEGORIES)]
     images, annotations = [], []
-    for line in (out / "labels.jsonl").read_text(encoding="utf-8").splitlines():
-        record = json.loads(line)
+    for record in records:
         i = record["frame"]
         images.append({"id": i + 1, "file_name": record["files"]["frame"]["path"], "width": sensor["width_px"],
                        "height": sensor["height_px"]})

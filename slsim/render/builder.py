@@ -35,7 +35,7 @@ from slsim.products.passes import LEDS, SKY, SUN, projector_pass_name
 from slsim.render.bands import Bands, ambient_bands, band_rows
 from slsim.render.film import RenderGrid
 from slsim.render.response import BROADBAND_NM, broadband_srf, laser_srf
-from slsim.rig import RigPose, beam_directions_projector
+from slsim.rig import RigPose, beam_directions_rover
 from slsim.spectral import load_curve, resolve_curve
 from slsim.world import WorldModel
 
@@ -80,7 +80,7 @@ def beam_powers_w(projector: Projector) -> np.ndarray:
 
 
 def beam_state(projector: Projector, pose: RigPose) -> BeamState:
-    d = beam_directions_projector(projector) @ pose.camera_to_rover.T
+    d = beam_directions_rover(projector, pose)
     # Transverse axis u: camera x projected perpendicular to each beam.
     cam_x = pose.camera_to_rover[:, 0]
     u = cam_x - (d @ cam_x)[:, None] * d

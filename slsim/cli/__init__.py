@@ -441,5 +441,5 @@ def main() -> None:
     sys.exit(code if isinstance(code, int) else 0)
 
 
-if __name__ == "__main__":  # pragma: no cover
-    main()
+# The detector and scoring commands (they use the helpers above).
+from slsim.cli import score as _score_commands  # noqa: E402,F401

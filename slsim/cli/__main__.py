@@ -1,0 +1,5 @@
+"""``python -m slsim.cli``."""
+
+from slsim.cli import main
+
+main()

@@ -1,0 +1,251 @@
+"""``slsim detect``, ``slsim score`` and ``slsim fig13``: the virtual-bumper
+detector on frames, and detectors scored against labelled sets."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import List, Optional
+
+import typer
+
+from slsim.cli import JsonOpt, _fail, _load, _print_json, _run_failures, app
+
+REGRESSED = 1
+
+BackgroundOpt = typer.Option("single", "--background", help="reference (subtract the laser-off frame), single "
+                             "(a fixed threshold on the frame) or shifted (subtract the ROI moved up by "
+                             "--shift-rows): seed 000 Sec IV.")
+ThresholdOpt = typer.Option(50.0, "--threshold", help="Binary threshold T on the signal [DN].")
+MinPixelsOpt = typer.Option(2, "--min-pixels", help="Smallest cluster kept as a dot [pixels].")
+CentroidOpt = typer.Option("binary", "--centroid", help="binary (mean pixel position, the paper's) or "
+                           "intensity (DN-weighted).")
+ShiftOpt = typer.Option(None, "--shift-rows", help="Rows the background ROI is moved by (default 2 D + 1).",
+                        show_default=False)
+
+
+def _params(background: str, threshold: float, min_pixels: int, centroid: str, shift_rows: int | None):
+    from slsim.perception import DetectorParams
+
+    try:
+        return DetectorParams(background=background, threshold_dn=threshold, min_pixels=min_pixels,
+                              centroid=centroid, shift_rows=shift_rows)
+    except ValueError as exc:
+        field, problem = str(exc).split(": ", 1)
+        _fail(f"{_OPTIONS.get(field, field)}: {problem}")
+
+
+_OPTIONS = {"background": "--background", "threshold_dn": "--threshold", "min_pixels": "--min-pixels",
+            "centroid": "--centroid", "shift_rows": "--shift-rows"}
+
+
+def _read_frame(path: Path, option: str):
+    from slsim.products.io import read_dn_frame
+
+    try:
+        return read_dn_frame(path)
+    except (OSError, ValueError) as exc:
+        _fail(f"{option} {path}: not a readable image ({exc})")
+
+
+@app.command()
+def detect(
+    frame: Path = typer.Argument(..., metavar="FRAME", help="Laser-on frame (PNG/TIFF of DN).", show_default=False),
+    scene: Path = typer.Option(..., "--scene", help="The scene whose rig took the frame.", show_default=False),
+    reference: Optional[Path] = typer.Option(None, "--reference", help="Laser-off frame of the same pose.",
+                                             show_default=False),
+    as_json: bool = JsonOpt, background: str = BackgroundOpt, threshold: float = ThresholdOpt,
+    min_pixels: int = MinPixelsOpt, centroid: str = CentroidOpt, shift_rows: Optional[int] = ShiftOpt,
+) -> None:
+    """Run seed 000's virtual-bumper detector on one frame: the dots it finds
+    and its obstacle decision (which rule fired)."""
+    from slsim.perception import calibration_from_scene
+    from slsim.perception import detect as run_detector
+
+    params = _params(background, threshold, min_pixels, centroid, shift_rows)
+    cfg = _load(scene)
+    try:
+        calibration = calibration_from_scene(cfg)
+    except ValueError as exc:
+        _fail(f"{scene}: {exc}")
+    image = _read_frame(frame, "FRAME")
+    ref = _read_frame(reference, "--reference") if reference is not None else None
+    try:
+        result = run_detector(image, calibration, ref, params)
+    except ValueError as exc:
+        _fail(f"{frame}: {exc}")
+    if as_json:
+        _print_json({"frame": str(frame), **result.to_dict(), "calibration": calibration.to_dict()})
+        return
+    verdict = f"OBSTACLE ({result.rule})" if result.hazard else "clear"
+    typer.echo(f"{frame}: {verdict}: {len(result.dots_px)} dots of {calibration.beams} beams "
+               f"(dd = {calibration.delta_d_px:.2f} px, ROI {calibration.roi()})")
+    for k, (x, y) in enumerate(result.dots_px):
+        d = "" if result.disparities_px is None else f"  disparity {result.disparities_px[k]:+.2f} px"
+        typer.echo(f"  dot {k}: x {x:8.2f}  y {y:7.2f}  {int(result.sizes_px[k])} px{d}")
+
+
+def _detector(detector: str | None, detector_cmd: str | None, params):
+    from slsim.scoring.harness import CommandDetector, builtin_detector, load_detector
+
+    if detector and detector_cmd:
+        _fail("--detector and --detector-cmd: give one or the other")
+    try:
+        if detector:
+            return load_detector(detector), detector
+        if detector_cmd:
+            return CommandDetector(detector_cmd), detector_cmd
+    except ValueError as exc:
+        _fail(str(exc))
+    return builtin_detector(params), f"slsim ({params.background}, T = {params.threshold_dn:g} DN)"
+
+
+@app.command()
+def score(
+    sets: List[Path] = typer.Argument(..., metavar="DATASET...", help="Finished `slsim dataset` folders, one "
+                                      "per condition.", show_default=False),
+    detector: Optional[str] = typer.Option(None, "--detector", help="A Python detector, package.module:callable "
+                                           "(README: the interface).", show_default=False),
+    detector_cmd: Optional[str] = typer.Option(None, "--detector-cmd", help="A detector program: \"CMD {frame} "
+                                               "{reference} {calibration}\", printing JSON.", show_default=False),
+    as_json: bool = JsonOpt, background: str = BackgroundOpt, threshold: float = ThresholdOpt,
+    min_pixels: int = MinPixelsOpt, centroid: str = CentroidOpt, shift_rows: Optional[int] = ShiftOpt,
+    plots: Optional[Path] = typer.Option(None, "--plots", help="Write the threshold and disparity sweeps of "
+                                         "slsim's detector here (PNG).", show_default=False),
+    baseline: Optional[Path] = typer.Option(None, "--baseline", help="Scores JSON of an earlier run "
+                                            "(`slsim score --json`): exit 1 if this run is worse.",
+                                            show_default=False),
+    max_drop: float = typer.Option(0.01, "--max-drop", help="Tolerated F1 drop / false-alarm rise with "
+                                   "--baseline."),
+) -> None:
+    """Score a hazard detector on labelled sets: seed 000's Fig. 13 table
+    (with and without transition frames), dot-level scores and, with
+    --baseline, a regression check (exit 1 naming the frames that changed)."""
+    from slsim.scoring.harness import DetectorError, regressions, score_set, scores_to_dict
+    from slsim.scoring.table import fig13_table
+
+    params = _params(background, threshold, min_pixels, centroid, shift_rows)
+    fn, name = _detector(detector, detector_cmd, params)
+    if not 0 <= max_drop < 1:
+        _fail(f"--max-drop: must be in [0, 1) (got {max_drop})")
+    base = None
+    if baseline is not None:
+        try:
+            base = json.loads(baseline.read_text(encoding="utf-8"))
+            base["conditions"]
+        except (OSError, ValueError, KeyError, TypeError):
+            _fail(f"--baseline {baseline}: not a scores JSON written by `slsim score --json`")
+    scores = {}
+    for folder in sets:
+        try:
+            s = score_set(folder, fn)
+        except ValueError as exc:
+            _fail(str(exc))
+        except DetectorError as exc:
+            typer.echo(f"slsim: error: {folder}: {exc}", err=True)
+            raise typer.Exit(REGRESSED) from None
+        key = s.name if s.name not in scores else f"{s.name} ({folder})"
+        scores[key] = s
+    result = scores_to_dict(scores, name)
+    if plots is not None:
+        with _run_failures():
+            result["plots"] = [str(p) for p in _sweep_plots(sets, params, plots)]
+    problems = regressions(result, base, max_drop) if base is not None else []
+    result["regressions"] = problems
+    if as_json:
+        _print_json(result)
+    else:
+        typer.echo(f"detector: {name}")
+        typer.echo(fig13_table(scores))
+        for p in result.get("plots", []):
+            typer.echo(f"plot: {p}")
+    for p in problems:
+        typer.echo(f"slsim: regression: {p}", err=True)
+    if problems:
+        raise typer.Exit(REGRESSED)
+
+
+def _sweep_plots(sets, params, out_dir: Path) -> list[Path]:
+    from slsim.scoring.sweeps import plot_sweeps, sweep_set
+
+    return plot_sweeps([sweep_set(folder, params) for folder in sets], out_dir)
+
+
+#: Frames per condition of [SEED000] Fig. 13.
+PAPER_FRAMES = {"bumper_day_0p7m": 529, "bumper_day_1p2m": 629, "bumper_night_1p2m": 1544}
+
+
+@app.command()
+def fig13(
+    out: Path = typer.Option(..., "-o", "--out", help="Folder for the sets (one per condition), the scores "
+                             "and the plots; run again to finish an interrupted run.", show_default=False),
+    frames: Optional[int] = typer.Option(None, "--frames", help="Frames per condition (default: the paper's "
+                                         "529, 629 and 1,544).", show_default=False),
+    seed: int = typer.Option(0, "--seed", help="Seed of every set."),
+    conditions: str = typer.Option(",".join(PAPER_FRAMES), "--conditions", help="Comma-separated scene names."),
+    scenes: Path = typer.Option(Path("scenes"), "--scenes", help="Folder holding the scene files."),
+    background: str = BackgroundOpt,
+    threshold: Optional[float] = typer.Option(None, "--threshold", help="Binary threshold T [DN]; default: "
+                                              "each condition's F1-best T of the Fig. 11 sweep, as the paper "
+                                              "chose its day and night thresholds.", show_default=False),
+    min_pixels: int = MinPixelsOpt, centroid: str = CentroidOpt, shift_rows: Optional[int] = ShiftOpt,
+) -> None:
+    """Reproduce seed 000's experiment: render the Fig. 13 conditions as
+    labelled traverses (laser-on and laser-off frames), run slsim's
+    detector, print the table beside the paper's, and write
+    OUT/scores.json and the sweeps' plots in OUT/plots."""
+    from dataclasses import replace
+
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    from slsim.pipeline.dataset import DatasetRequest, check_dataset_dir, run_dataset
+    from slsim.products.atomic import OutputError, committed_files
+    from slsim.products.io import to_json
+    from slsim.scoring.harness import builtin_detector, score_set, scores_to_dict
+    from slsim.scoring.sweeps import plot_sweeps, sweep_set
+    from slsim.scoring.table import fig13_table
+
+    params = _params(background, 50.0 if threshold is None else threshold, min_pixels, centroid, shift_rows)
+    names = [c.strip() for c in conditions.split(",") if c.strip()]
+    if not names:
+        _fail("--conditions: name at least one scene")
+    if frames is not None and frames < 1:
+        _fail(f"--frames: must be >= 1 (got {frames})")
+    jobs = []
+    for name in names:
+        path = scenes / f"{name}.yaml"
+        if not path.is_file():
+            _fail(f"--conditions {name}: no scene file {path}")
+        cfg = _load(path)
+        request = DatasetRequest(frames=frames or PAPER_FRAMES.get(name, 200), seed=seed, reference_frames=True)
+        try:
+            check_dataset_dir(out / name, cfg, request)
+        except OutputError as exc:
+            _fail(str(exc))
+        jobs.append((name, cfg, request))
+    scores, sweeps, chosen = {}, [], {}
+    with _run_failures():
+        for name, cfg, request in jobs:
+            with Progress(TextColumn(name), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
+                          transient=True) as bar:
+                task = bar.add_task("frames", total=request.frames)
+                run_dataset(cfg, out / name, request, progress=lambda d, t: bar.update(task, completed=d))
+            sweep = sweep_set(out / name, params)
+            if threshold is None and sweep.best_threshold_dn() != params.threshold_dn:
+                sweep = sweep_set(out / name, replace(params, threshold_dn=sweep.best_threshold_dn()))
+            mine = replace(params, threshold_dn=threshold if threshold is not None else sweep.best_threshold_dn())
+            chosen[name] = mine.threshold_dn
+            sweeps.append(sweep)
+            scores[name] = score_set(out / name, builtin_detector(mine))
+        plots = plot_sweeps(sweeps, out / "plots")
+        how = ", ".join(f"{n} {t:g}" for n, t in chosen.items())
+        label = f"slsim ({params.background} image, T [DN]: {how})"
+        with committed_files(out / "scores.json") as (tmp,):
+            tmp.write_text(to_json({**scores_to_dict(scores, label), "thresholds_dn": chosen,
+                                    "sweeps": {s.condition: s.to_dict() for s in sweeps}}) + "\n")
+    typer.echo(f"seed 000 Fig. 13: {label}"
+               f"{' (F1-best per condition, Fig. 11)' if threshold is None else ''}, beside the paper:")
+    typer.echo(fig13_table(scores, paper=True))
+    typer.echo(f"sets: {', '.join(str(out / n) for n in names)}; scores: {out / 'scores.json'}")
+    for p in plots:
+        typer.echo(f"plot: {p}")

@@ -1,0 +1,223 @@
+"""Score any hazard detector on labelled sets, and catch its regressions.
+
+**The detector interface.** A detector is a Python callable
+
+    detector(frame, reference, calibration) -> Detection | dict
+
+``frame`` the laser-on frame (2-D array of DN), ``reference`` the laser-off
+frame of the same pose or None, ``calibration`` a
+:class:`~slsim.perception.BumperCalibration` (expected dots, dd, ROI). It
+returns a :class:`~slsim.perception.Detection` or a dict ``{"hazard": bool,
+"dots": [[x, y], ...]}`` (``dots`` optional, image coordinates of the
+labels). A program in any language plugs in as a command template with
+``{frame}``, ``{reference}`` and ``{calibration}`` (paths of the PNG
+frames and of the calibration JSON; ``{reference}`` is empty when the set
+has no laser-off frames) that prints that dict as JSON.
+
+**Scores** per set (one condition): the Fig. 13 confusion counts with and
+without transition frames (:mod:`slsim.scoring.confusion`), the dot-level
+scores (:mod:`slsim.scoring.dots`), and each frame's verdict, so that a
+later run can name the frames that changed.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import math
+import shlex
+import subprocess
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from slsim.config.models import Scene
+from slsim.perception import BumperCalibration, Detection, DetectorParams, calibration_from_scene, detect
+from slsim.products.dataset import read_finished_set
+from slsim.products.io import read_dn_frame
+from slsim.scoring.confusion import Confusion, confusion
+from slsim.scoring.dots import MATCH_RADIUS_PX, DotScore
+
+
+class DetectorError(RuntimeError):
+    """A detector failed or answered something that is not a verdict."""
+
+
+# ---------------------------------------------------------------------- detectors
+def builtin_detector(params: DetectorParams = DetectorParams()) -> Callable:
+    """slsim's seed 000 detector as a harness detector."""
+    return lambda frame, reference, calibration: detect(frame, calibration, reference, params)
+
+
+def load_detector(spec: str) -> Callable:
+    """The callable named ``package.module:function``."""
+    module, sep, name = spec.partition(":")
+    if not sep or not module or not name:
+        raise ValueError(f"--detector: expected package.module:callable (got {spec!r})")
+    try:
+        fn = getattr(importlib.import_module(module), name)
+    except (ImportError, AttributeError) as exc:
+        raise ValueError(f"--detector {spec}: cannot load it ({exc})") from None
+    if not callable(fn):
+        raise ValueError(f"--detector {spec}: not callable")
+    return fn
+
+
+@dataclass(frozen=True)
+class CommandDetector:
+    """An external program (module doc); ``timeout_s`` per frame."""
+
+    template: str
+    timeout_s: float = 60.0
+
+    def __post_init__(self):
+        if "{frame}" not in self.template:
+            raise ValueError(f"--detector-cmd: the command needs a {{frame}} placeholder (got {self.template!r})")
+
+    def run(self, frame: Path, reference: Path | None, calibration: Path) -> dict:
+        args = {"frame": shlex.quote(str(frame)), "calibration": shlex.quote(str(calibration)),
+                "reference": shlex.quote(str(reference)) if reference is not None else "''"}
+        try:
+            command = self.template.format(**args)
+        except (KeyError, IndexError, ValueError) as exc:
+            raise ValueError(f"--detector-cmd: bad placeholder in {self.template!r} ({exc})") from None
+        try:
+            proc = subprocess.run(command, shell=True, capture_output=True, text=True, timeout=self.timeout_s)
+        except subprocess.TimeoutExpired:
+            raise DetectorError(f"detector command timed out after {self.timeout_s:g} s on {frame}") from None
+        if proc.returncode != 0:
+            tail = proc.stderr.strip().splitlines()[-1:] or [""]
+            raise DetectorError(f"detector command exited {proc.returncode} on {frame}: {tail[0]}")
+        try:
+            return json.loads(proc.stdout)
+        except ValueError:
+            raise DetectorError(f"detector command printed no JSON on {frame}: {proc.stdout[:80]!r}") from None
+
+
+def verdict(result) -> tuple[bool, np.ndarray, str | None]:
+    """(hazard, dots (K, 2), rule) of a detector's answer."""
+    if isinstance(result, Detection):
+        return bool(result.hazard), np.asarray(result.dots_px, float).reshape(-1, 2), result.rule
+    if isinstance(result, dict) and isinstance(result.get("hazard"), bool):
+        try:
+            dots = np.asarray(result.get("dots") or [], float).reshape(-1, 2)
+        except (TypeError, ValueError):
+            raise DetectorError(f"detector answered dots that are not [[x, y], ...]: {result.get('dots')!r}") from None
+        return result["hazard"], dots, result.get("rule")
+    raise DetectorError(f"a detector must return a Detection or {{'hazard': bool, 'dots': [[x, y], ...]}} "
+                        f"(got {type(result).__name__}: {str(result)[:80]})")
+
+
+# ---------------------------------------------------------------------- scores
+@dataclass(frozen=True)
+class FrameVerdict:
+    index: int
+    truth: bool
+    transition: bool
+    predicted: bool
+    rule: str | None
+
+
+@dataclass
+class ConditionScore:
+    """One set's scores (module doc)."""
+
+    name: str
+    frames: list[FrameVerdict] = field(default_factory=list)
+    dots: DotScore = field(default_factory=DotScore)
+
+    def confusion(self, transitions: bool = True) -> Confusion:
+        kept = [f for f in self.frames if transitions or not f.transition]
+        return confusion([f.truth for f in kept], [f.predicted for f in kept])
+
+    @property
+    def f1(self) -> float:
+        return self.confusion().f1
+
+    @property
+    def false_alarm_rate(self) -> float:
+        return self.confusion().false_alarm_rate
+
+    @property
+    def obstacle_accuracy(self) -> float:
+        return self.confusion().obstacle_accuracy
+
+    def to_dict(self) -> dict:
+        return {**self.confusion().to_dict(), "without_transitions": self.confusion(False).to_dict(),
+                "transitions": sum(f.transition for f in self.frames), "dots": self.dots.to_dict(),
+                "verdicts": {str(f.index): f.predicted for f in self.frames}}
+
+
+def set_calibration(manifest: dict) -> tuple[Scene, BumperCalibration]:
+    scene = Scene.model_validate(manifest["identity"]["scene"])
+    return scene, calibration_from_scene(scene)
+
+
+def score_set(folder: Path, detector: Callable | CommandDetector | None = None,
+              radius_px: float = MATCH_RADIUS_PX, progress: Callable[[int, int], None] | None = None
+              ) -> ConditionScore:
+    """Score ``detector`` (default: slsim's, default settings) on the finished set in ``folder``."""
+    folder = Path(folder)
+    manifest, records = read_finished_set(folder)
+    scene, calibration = set_calibration(manifest)
+    detector = builtin_detector() if detector is None else detector
+    score = ConditionScore(scene.name, dots=DotScore(radius_px))
+    with tempfile.TemporaryDirectory(prefix="slsim-score-") as tmp:
+        cal_path = Path(tmp) / "calibration.json"
+        calibration.write(cal_path)
+        for k, record in enumerate(records):
+            files = record["files"]
+            frame = folder / files["frame"]["path"]
+            reference = folder / files["reference"]["path"] if "reference" in files else None
+            if isinstance(detector, CommandDetector):
+                result = detector.run(frame, reference, cal_path)
+            else:
+                result = detector(read_dn_frame(frame), None if reference is None else read_dn_frame(reference),
+                                  calibration)
+            hazard, dots, rule = verdict(result)
+            truth = [(x, y) for d in record["dots"].values() for x, y, v in d["keypoints"] if v == 2]
+            score.dots.add(dots, np.array(truth).reshape(-1, 2))
+            h = record["hazard"]
+            score.frames.append(FrameVerdict(record["frame"], bool(h["hazard"]), bool(h["transition"]), hazard, rule))
+            if progress:
+                progress(k + 1, len(records))
+    return score
+
+
+# ---------------------------------------------------------------------- regressions
+def regressions(current: dict, baseline: dict, max_drop: float = 0.01) -> list[str]:
+    """What got worse from ``baseline`` to ``current`` (both as
+    :func:`scores_to_dict` writes them): per condition, F1 down or the
+    false-alarm rate up by more than ``max_drop``, with the frames whose
+    verdict changed; a condition of the baseline that is missing."""
+    problems = []
+    for name, base in baseline.get("conditions", {}).items():
+        now = current.get("conditions", {}).get(name)
+        if now is None:
+            problems.append(f"{name}: in the baseline but not scored now")
+            continue
+        worse = []
+        if _drop(base["f1"], now["f1"]) > max_drop:
+            worse.append(f"F1 {base['f1']:.3f} -> {now['f1']:.3f}")
+        if _drop(now["false_alarm_rate"], base["false_alarm_rate"]) > max_drop:
+            worse.append(f"false-alarm rate {base['false_alarm_rate']:.3f} -> {now['false_alarm_rate']:.3f}")
+        if worse:
+            changed = sorted((int(i) for i, v in now.get("verdicts", {}).items()
+                              if str(i) in base.get("verdicts", {}) and base["verdicts"][str(i)] != v))
+            frames = ", ".join(map(str, changed[:20])) + (" ..." if len(changed) > 20 else "")
+            problems.append(f"{name}: {'; '.join(worse)} (frames that changed verdict: {frames or 'none'})")
+    return problems
+
+
+def _drop(before: float | None, after: float | None) -> float:
+    """How much ``after`` is below ``before`` (NaN/None compare as equal)."""
+    if before is None or after is None or math.isnan(before) or math.isnan(after):
+        return 0.0
+    return before - after
+
+
+def scores_to_dict(scores: dict[str, ConditionScore], detector: str) -> dict:
+    return {"detector": detector, "conditions": {name: s.to_dict() for name, s in scores.items()}}
