@@ -34,7 +34,6 @@ $(STAMP): pyproject.toml | $(PY)
 demo: setup
 	$(VENV)/bin/slsim design scenes/bumper_night_1p2m.yaml
 	$(VENV)/bin/slsim fig13 -o out/demo --frames 24
-	@echo "frames: out/demo/*/frames/ (labels: out/demo/*/labels.jsonl)"
 
 test: setup
 	$(PY) -m pytest -q

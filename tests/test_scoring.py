@@ -205,3 +205,47 @@ def test_the_harness_interface_is_documented_in_the_readme(scene_kit):
     readme = (scene_kit.root / "README.md").read_text()
     for needle in ("--detector-cmd", "{calibration}", "def test_", "slsim score", "slsim fig13"):
         assert needle in readme, needle
+
+
+@pytest.mark.render
+def test_reference_subtraction_needs_laser_off_frames(night_set, tmp_path):
+    """On a set without laser-off frames `--background reference` is a usage
+    error (exit 2, naming the remedy); with them it scores."""
+    import shutil
+
+    bare = tmp_path / "bare"
+    shutil.copytree(night_set, bare)
+    lines = []
+    for line in (bare / "labels.jsonl").read_text().splitlines():
+        record = json.loads(line)
+        record["files"].pop("reference")
+        lines.append(json.dumps(record))
+    (bare / "labels.jsonl").write_text("\n".join(lines) + "\n")
+    code, out = _score(bare, "--background", "reference")
+    assert code == 2 and "--reference-frames" in out
+    code, out = _score(night_set, "--background", "reference", "--threshold", 30, "--json")
+    assert code == 0 and json.loads(out)["conditions"]["test_bumper_night"]["f1"] >= 0.9
+
+
+@pytest.mark.render
+def test_fig13_renders_scores_and_prints_the_table_beside_the_papers(tmp_path, scene_dir):
+    """`slsim fig13` on a small stand-in for the night condition: the sets,
+    scores.json and plots are written, the table has the paper's column,
+    and a second run reuses the finished set."""
+    scenes = tmp_path / "scenes"
+    scenes.mkdir()
+    (scenes / "bumper_night_1p2m.yaml").write_text(SCENE.format(base=scene_dir / "bumper_night_1p2m.yaml"))
+    args = ["fig13", "-o", str(tmp_path / "out"), "--frames", "6", "--conditions", "bumper_night_1p2m",
+            "--scenes", str(scenes)]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert "paper 1.2 m" in result.output and "F1 Score" in result.output and "1544" in result.output
+    scores = json.loads((tmp_path / "out" / "scores.json").read_text())
+    assert scores["conditions"]["bumper_night_1p2m"]["total"] == 6
+    assert (tmp_path / "out" / "plots" / "f1_vs_threshold.png").is_file()
+    frame = tmp_path / "out" / "bumper_night_1p2m" / "frames" / "000000.png"
+    stamp = frame.stat().st_mtime_ns
+    assert CliRunner().invoke(app, args).exit_code == 0
+    assert frame.stat().st_mtime_ns == stamp  # not made again
+    result = CliRunner().invoke(app, args[:-3] + ["no_such_scene", "--scenes", str(scenes)])
+    assert result.exit_code == 2 and "no scene file" in result.output

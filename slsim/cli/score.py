@@ -138,7 +138,8 @@ def score(
     scores = {}
     for folder in sets:
         try:
-            s = score_set(folder, fn)
+            with _run_failures():  # an unreadable frame file: exit 1, one line
+                s = score_set(folder, fn)
         except ValueError as exc:
             _fail(str(exc))
         except DetectorError as exc:
@@ -157,6 +158,11 @@ def score(
     else:
         typer.echo(f"detector: {name}")
         typer.echo(fig13_table(scores))
+        for key, sc in scores.items():
+            d = sc.dots.to_dict()
+            err = "-" if d["median_error_px"] is None else f"{d['median_error_px']:.2f} / {d['rms_error_px']:.2f} px"
+            typer.echo(f"dots, {key}: {d['matched']} of {d['truth']} seen dots matched within {d['radius_px']:g} px, "
+                       f"{d['missed']} missed, {d['spurious']} spurious; centroid error median / RMS {err}")
         for p in result.get("plots", []):
             typer.echo(f"plot: {p}")
     for p in problems:
@@ -196,6 +202,7 @@ def fig13(
     OUT/scores.json and the sweeps' plots in OUT/plots."""
     from dataclasses import replace
 
+    from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
     from slsim.pipeline.dataset import DatasetRequest, check_dataset_dir, run_dataset
@@ -223,11 +230,12 @@ def fig13(
         except OutputError as exc:
             _fail(str(exc))
         jobs.append((name, cfg, request))
+    console = Console(stderr=True)
     scores, sweeps, chosen = {}, [], {}
     with _run_failures():
         for name, cfg, request in jobs:
             with Progress(TextColumn(name), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
-                          transient=True) as bar:
+                          transient=True, console=console, disable=not console.is_terminal) as bar:
                 task = bar.add_task("frames", total=request.frames)
                 run_dataset(cfg, out / name, request, progress=lambda d, t: bar.update(task, completed=d))
             sweep = sweep_set(out / name, params)
@@ -246,6 +254,8 @@ def fig13(
     typer.echo(f"seed 000 Fig. 13: {label}"
                f"{' (F1-best per condition, Fig. 11)' if threshold is None else ''}, beside the paper:")
     typer.echo(fig13_table(scores, paper=True))
-    typer.echo(f"sets: {', '.join(str(out / n) for n in names)}; scores: {out / 'scores.json'}")
+    for n in names:
+        typer.echo(f"frames: {out / n / 'frames'} (labels: {out / n / 'labels.jsonl'})")
+    typer.echo(f"scores: {out / 'scores.json'}")
     for p in plots:
         typer.echo(f"plot: {p}")

@@ -65,7 +65,7 @@ class DetectorParams:
             raise ValueError(f"disparity_px: must be > 0 (got {self.disparity_px})")
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Detection:
     """A detector's verdict on one frame."""
 
@@ -170,7 +170,9 @@ def _clusters(binary: np.ndarray, signal: np.ndarray | None) -> tuple[np.ndarray
                                                                        ltype=cv2.CV_32S)
     if signal is not None:
         return cluster_centroids(labels, count - 1, signal)
-    return centroids[1:] + 0.5, stats[1:, cv2.CC_STAT_AREA]
+    centroids = centroids[1:]
+    centroids += 0.5
+    return centroids, stats[1:, cv2.CC_STAT_AREA]
 
 
 def size_filter(centroids: np.ndarray, sizes: np.ndarray, min_pixels: int) -> tuple[np.ndarray, np.ndarray]:
@@ -201,8 +203,9 @@ def detect(frame: np.ndarray, calibration: BumperCalibration, reference: np.ndar
     signal, (x0, y0) = roi_signal(frame, calibration, params, reference)
     binary = _mask(signal, params.threshold_dn)
     centroids, sizes = _clusters(binary, signal if params.centroid == "intensity" else None)
-    keep = np.flatnonzero(sizes >= params.min_pixels)  # the size filter
-    order = keep[np.argsort(centroids[keep, 0], kind="stable")]
-    dots, sizes = centroids[order] + (x0, y0), sizes[order]
+    kept = np.flatnonzero(sizes >= params.min_pixels)  # the size filter
+    order = kept[np.argsort(centroids[kept, 0], kind="stable")]
+    dots, sizes = centroids[order], sizes[order]
+    dots += calibration.roi_origin_px
     hazard, rule, disparities = decide(dots, calibration, params.disparity_px)
     return Detection(hazard, rule, dots, sizes, disparities)

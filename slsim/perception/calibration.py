@@ -57,6 +57,8 @@ class BumperCalibration:
         object.__setattr__(self, "_roi", (max(left - dd, 0), max(row - self.rows_d, 0),
                                           min(right + dd, self.width_px - 1), min(row + self.rows_d, self.height_px - 1)))
         object.__setattr__(self, "_row_left_right", (row, left, right))
+        #: The ROI's top-left pixel (x0, y0) as floats, to carry ROI positions into the image.
+        object.__setattr__(self, "roi_origin_px", np.array(self._roi[:2], float))
 
     @property
     def beams(self) -> int:

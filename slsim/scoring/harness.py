@@ -47,9 +47,22 @@ class DetectorError(RuntimeError):
 
 
 # ---------------------------------------------------------------------- detectors
-def builtin_detector(params: DetectorParams = DetectorParams()) -> Callable:
+@dataclass(frozen=True)
+class BuiltinDetector:
     """slsim's seed 000 detector as a harness detector."""
-    return lambda frame, reference, calibration: detect(frame, calibration, reference, params)
+
+    params: DetectorParams = DetectorParams()
+
+    @property
+    def needs_reference(self) -> bool:
+        return self.params.background == "reference"
+
+    def __call__(self, frame, reference, calibration) -> Detection:
+        return detect(frame, calibration, reference, self.params)
+
+
+def builtin_detector(params: DetectorParams = DetectorParams()) -> BuiltinDetector:
+    return BuiltinDetector(params)
 
 
 def load_detector(spec: str) -> Callable:
@@ -172,12 +185,10 @@ def score_set(folder: Path, detector: Callable | CommandDetector | None = None,
             files = record["files"]
             frame = folder / files["frame"]["path"]
             reference = folder / files["reference"]["path"] if "reference" in files else None
-            if isinstance(detector, CommandDetector):
-                result = detector.run(frame, reference, cal_path)
-            else:
-                result = detector(read_dn_frame(frame), None if reference is None else read_dn_frame(reference),
-                                  calibration)
-            hazard, dots, rule = verdict(result)
+            if reference is None and getattr(detector, "needs_reference", False):
+                raise ValueError(f"{folder}: --background reference needs laser-off frames, and the set has "
+                                 f"none (make it with --reference-frames)")
+            hazard, dots, rule = verdict(_run(detector, frame, reference, calibration, cal_path))
             truth = [(x, y) for d in record["dots"].values() for x, y, v in d["keypoints"] if v == 2]
             score.dots.add(dots, np.array(truth).reshape(-1, 2))
             h = record["hazard"]
@@ -185,6 +196,17 @@ def score_set(folder: Path, detector: Callable | CommandDetector | None = None,
             if progress:
                 progress(k + 1, len(records))
     return score
+
+
+def _run(detector, frame: Path, reference: Path | None, calibration: BumperCalibration, cal_path: Path):
+    """One frame through ``detector``; whatever it raises is a DetectorError."""
+    if isinstance(detector, CommandDetector):
+        return detector.run(frame, reference, cal_path)
+    image, ref = read_dn_frame(frame), None if reference is None else read_dn_frame(reference)
+    try:
+        return detector(image, ref, calibration)
+    except Exception as exc:  # a user's detector: report it, whatever it is
+        raise DetectorError(f"the detector failed on {frame}: {type(exc).__name__}: {exc}") from exc
 
 
 # ---------------------------------------------------------------------- regressions
