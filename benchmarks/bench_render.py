@@ -141,3 +141,34 @@ def frame_full_lunar() -> Result:
 @case("render.frame_fast.earth")
 def frame_fast_earth() -> Result:
     return _frame_case("render.frame_fast.earth", "scenes/bumper_day_1p2m.yaml", "fast")
+
+
+@case("render.one_bounce.lunar")
+def one_bounce_lunar() -> Result:
+    """What indirect light adds under the 4 deg polar Sun, and what it
+    costs: the Sun pass at ``quality: full`` (path, one camera sample) against
+    the fast preset (direct light), both over the full frame; the gains from
+    16-spp renders of both, on lit ground (above half the median), rocks, and
+    ground in full shadow (black in the fast preset)."""
+    from slsim.config import load_scene
+    from slsim.render.raycast import cast_pixels
+    from slsim.render.scene import RenderScene
+    from slsim.world import build_world
+
+    scene = load_scene("scenes/lunar_polar_day.yaml")
+    rs = RenderScene(scene, build_world(scene))
+    t_fast = best_of(lambda: rs.render_group("sun", spp=1, quality="fast", seed=1), repeat=3)
+    t_full = best_of(lambda: rs.render_group("sun", spp=1, quality="full", seed=1), repeat=3)
+    fast = rs.render_group("sun", spp=16, quality="fast", seed=1)
+    full = rs.render_group("sun", spp=16, quality="full", seed=1)
+    _, names = cast_pixels(rs)
+    category = {n: o.category for n, o in rs.objects.items()}
+    kind = np.vectorize(lambda n: category.get(n, ""))(names)
+    ground, rock = kind == "terrain", kind == "rock"
+    lit = ground & (fast > 0.5 * np.median(fast[ground & (fast > 0)]))
+    shadow = ground & (fast == 0)
+    figure = (f"full/fast: lit ground x{full[lit].mean() / fast[lit].mean():.3f}, rocks "
+              f"x{full[rock].mean() / fast[rock].mean():.3f}, shadowed ground "
+              f"{100 * full[shadow].mean() / fast[lit].mean():.1f} % of lit (0 in fast); "
+              f"max_depth {scene.render.max_depth}")
+    return Result("render.one_bounce.lunar", figure, t_full, t_fast, "the fast preset's Sun pass (direct, 1 spp)")

@@ -64,6 +64,10 @@ def test_dots_on_flat_ground_are_found_where_expected():
     assert not result.hazard and result.rule is None
     np.testing.assert_allclose(result.dots_px, EXPECTED, atol=0.05)
     np.testing.assert_allclose(result.disparities_px, 0.0, atol=0.05)
+    shifted = EXPECTED + [0.3, -0.2]  # off the pixel centres: intensity weighting follows
+    weighted = detect(_frame(shifted, background=0.0), cal, params=DetectorParams(threshold_dn=5,
+                                                                                    centroid="intensity"))
+    np.testing.assert_allclose(weighted.dots_px, shifted, atol=0.05)
 
 
 def test_the_decision_rules_fire_on_missing_shifted_and_extra_dots():

@@ -166,8 +166,12 @@ def _mask(signal: np.ndarray, threshold_dn: float) -> np.ndarray:
 
 def _clusters(binary: np.ndarray, signal: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
     """Step 4 in one pass: (centroids, sizes), intensity-weighted by ``signal`` if given."""
-    count, labels, stats, centroids = cv2.connectedComponentsWithStats(_as_mask(binary), connectivity=8,
-                                                                       ltype=cv2.CV_32S)
+    mask = _as_mask(binary)
+    # 16-bit labels halve OpenCV's time on a bumper ROI. They hold the labels
+    # of any ROI under 2 x 65535 pixels: each 8-connected cluster takes at
+    # least one pixel and the background pixel that parts it from the next.
+    ltype = cv2.CV_16U if mask.size < 2 * 65535 else cv2.CV_32S
+    count, labels, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8, ltype=ltype)
     if signal is not None:
         return cluster_centroids(labels, count - 1, signal)
     centroids = centroids[1:]
