@@ -172,9 +172,11 @@ def test_bad_score_arguments_are_refused(tmp_path):
     code, out = _score(tmp_path, "--background", "median")
     assert code == 2 and "--background" in out
     bad = tmp_path / "bad.json"
-    bad.write_text("[1, 2]")
-    code, out = _score(tmp_path, "--baseline", bad)
-    assert code == 2 and "--baseline" in out
+    for text, problem in (("[1, 2]", "conditions: missing"), ("{not json", "not a readable JSON"),
+                          ('{"conditions": {"night": {"f1": "high"}}}', "conditions.night.f1: not a number")):
+        bad.write_text(text)
+        code, out = _score(tmp_path, "--baseline", bad)
+        assert code == 2 and "--baseline" in out and problem in out, out
 
 
 def test_slsim_detect_on_a_constructed_frame(tmp_path, scene_dir):

@@ -121,7 +121,7 @@ def score(
     """Score a hazard detector on labelled sets: seed 000's Fig. 13 table
     (with and without transition frames), dot-level scores and, with
     --baseline, a regression check (exit 1 naming the frames that changed)."""
-    from slsim.scoring.harness import DetectorError, regressions, score_set, scores_to_dict
+    from slsim.scoring.harness import DetectorError, check_scores, regressions, score_set, scores_to_dict
     from slsim.scoring.table import fig13_table
 
     params = _params(background, threshold, min_pixels, centroid, shift_rows)
@@ -132,9 +132,12 @@ def score(
     if baseline is not None:
         try:
             base = json.loads(baseline.read_text(encoding="utf-8"))
-            base["conditions"]
-        except (OSError, ValueError, KeyError, TypeError):
-            _fail(f"--baseline {baseline}: not a scores JSON written by `slsim score --json`")
+        except (OSError, ValueError):
+            _fail(f"--baseline {baseline}: not a readable JSON file (write one with `slsim score --json`)")
+        try:
+            check_scores(base)
+        except ValueError as exc:
+            _fail(f"--baseline {baseline}: {exc} (write one with `slsim score --json`)")
     scores = {}
     for folder in sets:
         try:

@@ -222,16 +222,33 @@ def regressions(current: dict, baseline: dict, max_drop: float = 0.01) -> list[s
             problems.append(f"{name}: in the baseline but not scored now")
             continue
         worse = []
-        if _drop(base["f1"], now["f1"]) > max_drop:
-            worse.append(f"F1 {base['f1']:.3f} -> {now['f1']:.3f}")
-        if _drop(now["false_alarm_rate"], base["false_alarm_rate"]) > max_drop:
-            worse.append(f"false-alarm rate {base['false_alarm_rate']:.3f} -> {now['false_alarm_rate']:.3f}")
+        f1, far = (base.get("f1"), now.get("f1")), (base.get("false_alarm_rate"), now.get("false_alarm_rate"))
+        if _drop(*f1) > max_drop:
+            worse.append(f"F1 {f1[0]:.3f} -> {f1[1]:.3f}")
+        if _drop(far[1], far[0]) > max_drop:
+            worse.append(f"false-alarm rate {far[0]:.3f} -> {far[1]:.3f}")
         if worse:
             changed = sorted((int(i) for i, v in now.get("verdicts", {}).items()
                               if str(i) in base.get("verdicts", {}) and base["verdicts"][str(i)] != v))
             frames = ", ".join(map(str, changed[:20])) + (" ..." if len(changed) > 20 else "")
             problems.append(f"{name}: {'; '.join(worse)} (frames that changed verdict: {frames or 'none'})")
     return problems
+
+
+def check_scores(data) -> None:
+    """Refuse a scores document :func:`regressions` cannot read, naming the field."""
+    conditions = data.get("conditions") if isinstance(data, dict) else None
+    if not isinstance(conditions, dict):
+        raise ValueError("conditions: missing, or not a mapping of condition names to scores")
+    for name, c in conditions.items():
+        if not isinstance(c, dict):
+            raise ValueError(f"conditions.{name}: not a mapping of scores")
+        for key in ("f1", "false_alarm_rate"):
+            v = c.get(key)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float))):
+                raise ValueError(f"conditions.{name}.{key}: not a number ({v!r})")
+        if not isinstance(c.get("verdicts", {}), dict):
+            raise ValueError(f"conditions.{name}.verdicts: not a mapping of frame to verdict")
 
 
 def _drop(before: float | None, after: float | None) -> float:
