@@ -16,7 +16,7 @@ from typing import Optional
 
 import typer
 
-from slsim import __version__
+from slsim import __version__, interrupts
 
 app = typer.Typer(
     name="slsim",
@@ -391,7 +391,7 @@ def _root(version: bool = typer.Option(False, "--version", callback=_version, is
 
 
 def _terminate(signum, frame):  # pragma: no cover - exercised by a subprocess test
-    raise KeyboardInterrupt
+    interrupts.request()  # waits for native code under way (slsim.interrupts)
 
 
 def _caused_by_interrupt(exc: BaseException) -> bool:
@@ -421,6 +421,7 @@ def main() -> None:
     import signal
 
     signal.signal(signal.SIGTERM, _terminate)
+    signal.signal(signal.SIGINT, _terminate)
     try:
         code = app(standalone_mode=False)
     except _click_exception_type() as exc:

@@ -32,6 +32,7 @@ from dataclasses import replace
 import numpy as np
 
 from slsim.config.models import Scene
+from slsim.interrupts import native_section
 from slsim.physics.optics import CameraModel
 from slsim.physics.sunlight import sun_direction
 from slsim.products.passes import LEDS, SKY, SUN, projector_pass_name
@@ -51,10 +52,15 @@ class RenderScene:
     """
 
     def __init__(self, scene: Scene, world: WorldModel):
-        from slsim.render.plugins import register
         from slsim.render.variant import ensure_variant
 
         self.variant = ensure_variant()
+        with native_section():  # plugins registered, the scene loaded: not cut by an interrupt
+            self._build(scene, world)
+
+    def _build(self, scene: Scene, world: WorldModel) -> None:
+        from slsim.render.plugins import register
+
         register()
         import mitsuba as mi
 
@@ -116,7 +122,8 @@ class RenderScene:
         for body in world.bodies:
             for key, value in mesh_buffers(body, self.params, body.name).items():
                 self.params[f"{body.name}.{key}"] = value
-        self.params.update()
+        with native_section():
+            self.params.update()
         # Mitsuba refreshes only the environment emitter's view of the scene;
         # the directional Sun keeps the bounding sphere it was built with,
         # which sets its shadow rays. Refresh it, so a swapped-in region
@@ -215,8 +222,11 @@ class RenderScene:
         import mitsuba as mi
 
         self._activate(group)
-        img = mi.render(self.scene, sensor=sensor, integrator=self.integrator(group, quality), spp=spp, seed=seed)
-        return np.array(img, dtype=np.float32)[..., 0] * np.float32(self.etendue)
+        with native_section():  # the kernel traces slsim's Python plugins
+            img = mi.render(self.scene, sensor=sensor, integrator=self.integrator(group, quality), spp=spp,
+                            seed=seed)
+            img = np.array(img, dtype=np.float32)
+        return img[..., 0] * np.float32(self.etendue)
 
     def render_group(self, group: str, spp: int | None = None, seed: int = 0,
                      quality: str | None = None) -> np.ndarray:

@@ -9,6 +9,8 @@ import subprocess
 import sys
 import warnings
 
+from slsim.interrupts import native_section
+
 PREFERENCE = ("cuda_ad_spectral", "llvm_ad_spectral", "scalar_spectral")
 _chosen: str | None = None
 #: Seconds the one-pixel probe render may take (a cold JIT cache on a busy
@@ -79,7 +81,16 @@ def ensure_variant(prefer: str | None = None) -> str:
     """Set and return the Mitsuba variant (idempotent within a process).
 
     ``prefer`` (or the ``SLSIM_VARIANT`` environment variable) forces one.
+    An interrupt waits until the extensions are loaded (a KeyboardInterrupt
+    inside their initialisation reads as a variant that failed).
     """
+    if _chosen is not None:
+        return _chosen
+    with native_section():
+        return _choose_variant(prefer)
+
+
+def _choose_variant(prefer: str | None) -> str:
     global _chosen
     import mitsuba as mi
 

@@ -1,0 +1,58 @@
+"""Interrupts wait for native code (slsim.interrupts), and the command line
+honours SIGTERM whenever it lands: exit 130, nothing written."""
+
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from slsim import interrupts
+
+
+def test_an_interrupt_outside_native_code_is_immediate():
+    with pytest.raises(KeyboardInterrupt):
+        interrupts.request()
+
+
+def test_an_interrupt_inside_native_code_waits_for_the_outermost_section():
+    done = []
+    with pytest.raises(KeyboardInterrupt):
+        with interrupts.native_section():
+            with interrupts.native_section():
+                interrupts.request()
+                done.append("inner")
+            done.append("outer")  # still running: the outer section has not ended
+    assert done == ["inner", "outer"]
+    with interrupts.native_section():  # the request was used up
+        pass
+
+
+def test_an_error_inside_a_section_keeps_the_request_for_the_next():
+    with pytest.raises(ValueError):
+        with interrupts.native_section():
+            interrupts.request()
+            raise ValueError("the renderer failed")
+    with pytest.raises(KeyboardInterrupt):
+        with interrupts.native_section():
+            pass
+
+
+@pytest.mark.render
+@pytest.mark.slow
+@pytest.mark.parametrize("delay_s", [0.3, 1.0, 2.0])
+def test_sigterm_during_start_up_exits_130_and_writes_nothing(renderer, scene_dir, tmp_path, delay_s):
+    """The signal lands while Mitsuba's extensions load or the scene builds
+    (it used to abort the process, or fall back to another variant and
+    finish the render)."""
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-c", "from slsim.cli import main; main()", "render",
+                             str(scene_dir / "lunar_polar_day.yaml"), "-o", str(out), "--spp", "4"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(delay_s)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
