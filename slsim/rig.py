@@ -49,6 +49,11 @@ class RigPose:
     camera_to_rover: np.ndarray
     projector_position_m: np.ndarray
 
+    def to_camera(self, points_m: np.ndarray) -> np.ndarray:
+        """Points (N, 3) of the pose's frame in the camera frame (what
+        :meth:`slsim.physics.optics.CameraModel.project` takes)."""
+        return (np.asarray(points_m, float) - self.camera_position_m) @ self.camera_to_rover
+
 
 def rig_pose(rig: Rig) -> RigPose:
     """Pose of a rig whose central ray meets flat ground at ``slant_range_m``."""
@@ -117,6 +122,13 @@ def central_ground_point(rig: Rig) -> np.ndarray:
     """Where the optical axis meets flat ground: (0, r sin theta, 0) before yaw."""
     pose = rig_pose(rig)
     return pose.camera_position_m + rig.slant_range_m * pose.camera_to_rover[:, 2]
+
+
+def terrain_plane(scene) -> tuple[np.ndarray, np.ndarray]:
+    """The scene's reference ground plane (point, unit normal): the
+    ``terrain`` plane through the point the rig's axis meets at the slant
+    range (the flat ground of [SEED000] Sec IV's reference positions)."""
+    return central_ground_point(scene.rig), np.asarray(scene.terrain.normal, float)
 
 
 def intersect_plane(origin: np.ndarray, directions: np.ndarray, plane_point: np.ndarray,

@@ -16,7 +16,7 @@ REGRESSED = 1
 BackgroundOpt = typer.Option("single", "--background", help="reference (subtract the laser-off frame), single "
                              "(a fixed threshold on the frame) or shifted (subtract the ROI moved up by "
                              "--shift-rows): seed 000 Sec IV.")
-ThresholdOpt = typer.Option(50.0, "--threshold", help="Binary threshold T on the signal [DN].")
+ThresholdOpt = typer.Option(None, "--threshold", help="Binary threshold T on the signal [DN] (default: the detector's, 50).", show_default=False)
 MinPixelsOpt = typer.Option(2, "--min-pixels", help="Smallest cluster kept as a dot [pixels].")
 CentroidOpt = typer.Option("binary", "--centroid", help="binary (mean pixel position, the paper's) or "
                            "intensity (DN-weighted).")
@@ -24,12 +24,14 @@ ShiftOpt = typer.Option(None, "--shift-rows", help="Rows the background ROI is m
                         show_default=False)
 
 
-def _params(background: str, threshold: float, min_pixels: int, centroid: str, shift_rows: int | None):
+def _params(background: str, threshold: float | None, min_pixels: int, centroid: str, shift_rows: int | None):
+    """The detector's settings from the options (``threshold`` None: its default)."""
     from slsim.perception import DetectorParams
 
+    chosen = {} if threshold is None else {"threshold_dn": threshold}
     try:
-        return DetectorParams(background=background, threshold_dn=threshold, min_pixels=min_pixels,
-                              centroid=centroid, shift_rows=shift_rows)
+        return DetectorParams(background=background, min_pixels=min_pixels, centroid=centroid,
+                              shift_rows=shift_rows, **chosen)
     except ValueError as exc:
         field, problem = str(exc).split(": ", 1)
         _fail(f"{_OPTIONS.get(field, field)}: {problem}")
@@ -54,7 +56,7 @@ def detect(
     scene: Path = typer.Option(..., "--scene", help="The scene whose rig took the frame.", show_default=False),
     reference: Optional[Path] = typer.Option(None, "--reference", help="Laser-off frame of the same pose.",
                                              show_default=False),
-    as_json: bool = JsonOpt, background: str = BackgroundOpt, threshold: float = ThresholdOpt,
+    as_json: bool = JsonOpt, background: str = BackgroundOpt, threshold: Optional[float] = ThresholdOpt,
     min_pixels: int = MinPixelsOpt, centroid: str = CentroidOpt, shift_rows: Optional[int] = ShiftOpt,
 ) -> None:
     """Run seed 000's virtual-bumper detector on one frame: the dots it finds
@@ -108,7 +110,7 @@ def score(
                                            "(README: the interface).", show_default=False),
     detector_cmd: Optional[str] = typer.Option(None, "--detector-cmd", help="A detector program: \"CMD {frame} "
                                                "{reference} {calibration}\", printing JSON.", show_default=False),
-    as_json: bool = JsonOpt, background: str = BackgroundOpt, threshold: float = ThresholdOpt,
+    as_json: bool = JsonOpt, background: str = BackgroundOpt, threshold: Optional[float] = ThresholdOpt,
     min_pixels: int = MinPixelsOpt, centroid: str = CentroidOpt, shift_rows: Optional[int] = ShiftOpt,
     plots: Optional[Path] = typer.Option(None, "--plots", help="Write the threshold and disparity sweeps of "
                                          "slsim's detector here (PNG).", show_default=False),
@@ -180,8 +182,11 @@ def _sweep_plots(sets, params, out_dir: Path) -> list[Path]:
     return plot_sweeps([sweep_set(folder, params) for folder in sets], out_dir)
 
 
-#: Frames per condition of [SEED000] Fig. 13.
-PAPER_FRAMES = {"bumper_day_0p7m": 529, "bumper_day_1p2m": 629, "bumper_night_1p2m": 1544}
+def _paper_frames() -> dict[str, int]:
+    """Frames per condition of [SEED000] Fig. 13."""
+    from slsim.scoring.confusion import PAPER_FIG13
+
+    return {name: c.total for name, c in PAPER_FIG13.items()}
 
 
 @app.command()
@@ -191,7 +196,7 @@ def fig13(
     frames: Optional[int] = typer.Option(None, "--frames", help="Frames per condition (default: the paper's "
                                          "529, 629 and 1,544).", show_default=False),
     seed: int = typer.Option(0, "--seed", help="Seed of every set."),
-    conditions: str = typer.Option(",".join(PAPER_FRAMES), "--conditions", help="Comma-separated scene names."),
+    conditions: Optional[str] = typer.Option(None, "--conditions", help="Comma-separated scene names (default: the three of Fig. 13).", show_default=False),
     scenes: Path = typer.Option(Path("scenes"), "--scenes", help="Folder holding the scene files."),
     background: str = BackgroundOpt,
     threshold: Optional[float] = typer.Option(None, "--threshold", help="Binary threshold T [DN]; default: "
@@ -215,8 +220,8 @@ def fig13(
     from slsim.scoring.sweeps import plot_sweeps, sweep_set
     from slsim.scoring.table import fig13_table
 
-    params = _params(background, 50.0 if threshold is None else threshold, min_pixels, centroid, shift_rows)
-    names = [c.strip() for c in conditions.split(",") if c.strip()]
+    params = _params(background, threshold, min_pixels, centroid, shift_rows)
+    names = list(_paper_frames()) if conditions is None else [c.strip() for c in conditions.split(",") if c.strip()]
     if not names:
         _fail("--conditions: name at least one scene")
     if frames is not None and frames < 1:
@@ -227,7 +232,7 @@ def fig13(
         if not path.is_file():
             _fail(f"--conditions {name}: no scene file {path}")
         cfg = _load(path)
-        request = DatasetRequest(frames=frames or PAPER_FRAMES.get(name, 200), seed=seed, reference_frames=True)
+        request = DatasetRequest(frames=frames or _paper_frames().get(name, 200), seed=seed, reference_frames=True)
         try:
             check_dataset_dir(out / name, cfg, request)
         except OutputError as exc:

@@ -41,7 +41,7 @@ class DetectorParams:
     """The detector's settings (module doc)."""
 
     background: str = "single"
-    threshold_dn: float = 60.0
+    threshold_dn: float = 50.0
     min_pixels: int = 2
     #: Rows the background ROI is moved by (``shifted``); None: 2 D + 1,
     #: the first window clear of the ROI.

@@ -104,16 +104,16 @@ def calibration_from_scene(scene: Scene, rows_d: int = DEFAULT_ROWS_D) -> Bumper
     from Eq. 8 at the rig's slant range for ``hazard.min_obstacle_height_m``."""
     from slsim.physics.optics import CameraModel
     from slsim.physics.triangulation import min_disparity_px
-    from slsim.rig import beam_directions_rover, central_ground_point, intersect_plane, rig_pose
+    from slsim.rig import beam_directions_rover, intersect_plane, rig_pose, terrain_plane
 
     if scene.hazard is None:
         raise ValueError(f"{scene.name}: no hazard section (min_obstacle_height_m sets the detector's dd)")
     camera, pose = CameraModel.from_scene(scene), rig_pose(scene.rig)
-    p0, normal = central_ground_point(scene.rig), np.asarray(scene.terrain.normal, float)
+    p0, normal = terrain_plane(scene)
     dots = []
     for projector in scene.projectors:
         flat = intersect_plane(pose.projector_position_m, beam_directions_rover(projector, pose), p0, normal)
-        dots.append(camera.distort(camera.project((flat - pose.camera_position_m) @ pose.camera_to_rover)))
+        dots.append(camera.distort(camera.project(pose.to_camera(flat))))
     expected = np.vstack(dots)
     expected = expected[np.all(np.isfinite(expected), axis=1)]
     rig = scene.rig

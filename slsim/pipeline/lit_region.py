@@ -74,12 +74,12 @@ def frame_polygon(scene: Scene, body_pose, rover: RoverPose, drive_m: float, ste
     reach the floor."""
     from slsim.render.builder import beam_state
     from slsim.render.motion import translated_pose
-    from slsim.rig import central_ground_point, intersect_plane
+    from slsim.rig import intersect_plane, terrain_plane
 
     pose = posed_rig(body_pose, rover)
     poses = [pose] + ([translated_pose(pose, drive_m, rover.heading_deg)] if drive_m > 0 else [])
-    floor = central_ground_point(scene.rig) - np.array([0.0, 0.0, FLOOR_DEPTH_M])
-    normal = np.asarray(scene.terrain.normal, float)
+    point, normal = terrain_plane(scene)
+    floor = point - np.array([0.0, 0.0, FLOOR_DEPTH_M])
     points, margin = [frame_swath(scene, body_pose, rover, step_m)[:, :2]], MARGIN_M
     for p in poses:
         points += [p.camera_position_m[None, :2], p.projector_position_m[None, :2]]

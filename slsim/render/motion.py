@@ -75,7 +75,7 @@ def ground_flow_px(rs: RenderScene, displacement_m: float, heading_deg: float = 
     p0, normal = ground_plane if ground_plane is not None else (central_ground_point(cfg.rig), cfg.terrain.normal)
     d = camera.pixel_rays().reshape(-1, 3) @ rs.pose.camera_to_rover.T
     pts = intersect_plane(rs.pose.camera_position_m, d, p0, normal)
-    px = lambda pose: camera.project((pts - pose.camera_position_m) @ pose.camera_to_rover)  # noqa: E731
+    px = lambda pose: camera.project(pose.to_camera(pts))  # noqa: E731
     flow = (px(translated_pose(rs.pose, displacement_m / 2, heading_deg))
             - px(translated_pose(rs.pose, -displacement_m / 2, heading_deg)))
     return np.nan_to_num(flow).reshape(rs.height, rs.width, 2)

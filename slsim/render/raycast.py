@@ -52,15 +52,6 @@ def visibility_class(hit: np.ndarray, in_image: np.ndarray, unoccluded: np.ndarr
     return out
 
 
-def terrain_plane(scene) -> tuple[np.ndarray, np.ndarray]:
-    """The scene's reference ground plane (point, unit normal): the
-    ``terrain`` plane through the point the rig's axis meets at the slant
-    range (the flat ground of [SEED000] Sec IV's reference positions)."""
-    from slsim.rig import central_ground_point
-
-    return central_ground_point(scene.rig), np.asarray(scene.terrain.normal, float)
-
-
 def cast_dots(render_scene, projector: Projector, ground_plane: tuple[np.ndarray, np.ndarray] | None = None
               ) -> DotTruth:
     """Truth of every beam of ``projector`` at the scene's current pose.
@@ -70,7 +61,7 @@ def cast_dots(render_scene, projector: Projector, ground_plane: tuple[np.ndarray
     wheel plane on a traverse; by default the scene's terrain plane.
     """
     from slsim.render.builder import beam_state
-    from slsim.rig import intersect_plane
+    from slsim.rig import intersect_plane, terrain_plane
 
     rs = render_scene
     p0, normal = terrain_plane(rs.cfg) if ground_plane is None else ground_plane
@@ -80,11 +71,10 @@ def cast_dots(render_scene, projector: Projector, ground_plane: tuple[np.ndarray
     # already exact to ~1e-7 m; the hit point is taken in float64.
     points = st.origins_m + t[:, None] * st.directions
     camera = rs.camera
-    to_camera_frame = lambda p: (p - rs.pose.camera_position_m) @ rs.pose.camera_to_rover  # noqa: E731
-    pinhole = camera.project(to_camera_frame(points))
+    pinhole = camera.project(rs.pose.to_camera(points))
     uv = camera.distort(pinhole)
     flat = intersect_plane(st.origins_m[0], st.directions, p0, normal)
-    expected = camera.distort(camera.project(to_camera_frame(flat)))
+    expected = camera.distort(camera.project(rs.pose.to_camera(flat)))
     cam = rs.pose.camera_position_m
     to_pt = points - cam
     dist = np.linalg.norm(to_pt, axis=1)

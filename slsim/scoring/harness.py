@@ -164,6 +164,12 @@ class ConditionScore:
                 "verdicts": {str(f.index): f.predicted for f in self.frames}}
 
 
+def frame_paths(folder: Path, record: dict) -> tuple[Path, Path | None]:
+    """A record's laser-on frame and its laser-off frame (None if the set has none)."""
+    files = record["files"]
+    return folder / files["frame"]["path"], folder / files["reference"]["path"] if "reference" in files else None
+
+
 def set_calibration(manifest: dict) -> tuple[Scene, BumperCalibration]:
     scene = Scene.model_validate(manifest["identity"]["scene"])
     return scene, calibration_from_scene(scene)
@@ -182,9 +188,7 @@ def score_set(folder: Path, detector: Callable | CommandDetector | None = None,
         cal_path = Path(tmp) / "calibration.json"
         calibration.write(cal_path)
         for k, record in enumerate(records):
-            files = record["files"]
-            frame = folder / files["frame"]["path"]
-            reference = folder / files["reference"]["path"] if "reference" in files else None
+            frame, reference = frame_paths(folder, record)
             if reference is None and getattr(detector, "needs_reference", False):
                 raise ValueError(f"{folder}: --background reference needs laser-off frames, and the set has "
                                  f"none (make it with --reference-frames)")

@@ -23,6 +23,7 @@ from slsim.perception.bumper import decide
 from slsim.products.dataset import read_finished_set
 from slsim.products.io import read_dn_frame
 from slsim.scoring.confusion import Confusion, confusion
+from slsim.scoring.harness import frame_paths, set_calibration
 
 #: Default grids: thresholds [DN] and disparity limits [px].
 THRESHOLDS_DN = tuple(range(10, 250, 10))
@@ -56,16 +57,14 @@ class Sweep:
 def sweep_set(folder: Path, params: DetectorParams = DetectorParams(), thresholds_dn=THRESHOLDS_DN,
               disparities_px=DISPARITIES_PX) -> Sweep:
     """Both sweeps on the finished set in ``folder``; the disparity sweep at ``params.threshold_dn``."""
-    from slsim.scoring.harness import set_calibration
-
     folder = Path(folder)
     manifest, records = read_finished_set(folder)
     scene, calibration = set_calibration(manifest)
     truth, by_t, dots = [], [[] for _ in thresholds_dn], []
     for record in records:
-        files = record["files"]
-        frame = read_dn_frame(folder / files["frame"]["path"])
-        reference = read_dn_frame(folder / files["reference"]["path"]) if "reference" in files else None
+        frame_path, reference_path = frame_paths(folder, record)
+        frame = read_dn_frame(frame_path)
+        reference = None if reference_path is None else read_dn_frame(reference_path)
         truth.append(bool(record["hazard"]["hazard"]))
         for k, t in enumerate(thresholds_dn):
             by_t[k].append(detect(frame, calibration, reference, replace(params, threshold_dn=float(t))).hazard)
