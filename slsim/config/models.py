@@ -691,11 +691,13 @@ class PixlTarget(Strict):
     ``step``: a ``step_height_m`` step (Fig. 15). ``abraded_basalt``: rough
     rock with a flat abraded disc of ``abrasion_diameter_m``, a
     ``dimple_depth_m`` dimple and a ``abrasion_depth_m`` drop at its edge
-    (Fig. 20-21). ``offset_m`` translates the target in its own plane
-    (for scans across an edge or a step).
+    (Fig. 20-21). ``pebble``: a plane with a sphere of ``pebble_radius_m``
+    half sunk into it at ``pebble_offset_m`` (the obstacle the sparse grid
+    must see when approaching a sample). ``offset_m`` translates the target
+    in its own plane (for scans across an edge or a step).
     """
 
-    kind: Literal["plane", "edge", "step", "abraded_basalt"] = "plane"
+    kind: Literal["plane", "edge", "step", "abraded_basalt", "pebble"] = "plane"
     size_m: Positive = 0.06
     grid_spacing_m: Annotated[Float, Field(gt=0.00005)] = 0.0002
     offset_m: tuple[Float, Float] = (0.0, 0.0)
@@ -708,6 +710,8 @@ class PixlTarget(Strict):
     dimple_depth_m: Positive = 2.4e-3
     dimple_offset_m: tuple[Float, Float] = (0.006, 0.0)
     rock_rms_height_m: NonNegative = 0.6e-3
+    pebble_radius_m: Positive = 3.0e-3
+    pebble_offset_m: tuple[Float, Float] = (-0.008, 0.004)
 
 
 class World(Strict):

@@ -25,7 +25,7 @@ from __future__ import annotations
 from typing import Callable
 
 import numpy as np
-from scipy.special import erf
+from scipy.special import erf, ndtr
 
 
 def gaussian_spot(shape: tuple[int, int], centre_px: tuple[float, float], sigma_px: float,
@@ -41,18 +41,46 @@ def gaussian_spot(shape: tuple[int, int], centre_px: tuple[float, float], sigma_
     return electrons * np.outer(np.diff(ey), np.diff(ex)) / 4.0
 
 
+def quantised_information(mean_dn: np.ndarray, sigma_dn: np.ndarray) -> np.ndarray:
+    """Fisher information per unit d(mean)^2 [1/DN^2] of a Gaussian
+    reading of mean ``mean_dn`` and noise ``sigma_dn`` rounded to whole
+    codes (the ADC): sum over codes d of (phi(a_d) - phi(a_d+1))^2 /
+    (sigma^2 P_d), a_d = (d - 1/2 - mean) / sigma, P_d = Phi(a_d+1) -
+    Phi(a_d). It tends to 1 / sigma^2 for sigma >> 1 DN; with little noise
+    it vanishes between code edges (a reading that never changes says
+    nothing) and grows at them."""
+    m = np.asarray(mean_dn, float)
+    s = np.maximum(np.asarray(sigma_dn, float), 1e-6)
+    reach = int(np.ceil(6 * float(np.max(s)))) + 2
+    base = np.floor(m)
+    info = np.zeros(np.broadcast(m, s).shape)
+    for k in range(-reach, reach + 1):
+        d = base + k
+        lo, hi = (d - 0.5 - m) / s, (d + 0.5 - m) / s
+        p = ndtr(hi) - ndtr(lo)
+        dphi = np.exp(-0.5 * lo**2) - np.exp(-0.5 * hi**2)
+        info += np.where(p > 1e-300, dphi**2 / (2 * np.pi) / np.maximum(p, 1e-300), 0.0)
+    return info / s**2
+
+
 def position_crlb_px(mean_image: Callable[[float, float], np.ndarray], centre_px: tuple[float, float],
-                     background_e=0.0, read_noise_e: float = 0.0, step_px: float = 1e-3) -> np.ndarray:
+                     background_e=0.0, read_noise_e: float = 0.0, step_px: float = 1e-3,
+                     gain_dn_per_e: float | None = None) -> np.ndarray:
     """(sigma_x, sigma_y) [px]: the Cramér-Rao bound of the spot whose mean
     image (electrons per pixel, background excluded) ``mean_image(x0, y0)``
     returns, at ``centre_px``, with ``background_e`` (a number or an image)
     and ``read_noise_e`` (module doc). Derivatives by central differences
-    of ``step_px``."""
+    of ``step_px``. Given the system gain K [DN/e-], the pixels are read
+    as whole ADC codes (:func:`quantised_information`, offset 0)."""
     x0, y0 = centre_px
     mu = mean_image(x0, y0)
     dx = (mean_image(x0 + step_px, y0) - mean_image(x0 - step_px, y0)) / (2 * step_px)
     dy = (mean_image(x0, y0 + step_px) - mean_image(x0, y0 - step_px)) / (2 * step_px)
     var = mu + np.asarray(background_e, float) + read_noise_e**2
-    w = 1.0 / np.maximum(var, 1e-300)
+    if gain_dn_per_e is None:
+        w = 1.0 / np.maximum(var, 1e-300)
+    else:
+        k = gain_dn_per_e
+        w = k**2 * quantised_information(k * (mu + np.asarray(background_e, float)), k * np.sqrt(var))
     fisher = np.array([[np.sum(dx * dx * w), np.sum(dx * dy * w)], [np.sum(dx * dy * w), np.sum(dy * dy * w)]])
     return np.sqrt(np.diag(np.linalg.inv(fisher)))

@@ -28,6 +28,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares, minimize
 
+from slsim.physics.triangulation import closest_point_on_laser, laser_direction
+
 #: The parameters, in fit order: baselines [m], angles [rad], first-step distance [m], stage angle [rad].
 NAMES = ("baseline_x_m", "baseline_y_m", "beta_x_rad", "beta_y_rad", "z0_m", "gamma_rad")
 
@@ -54,20 +56,23 @@ class CalibrationFit:
                 "unobservable": self.unobservable.tolist(), "seconds": self.seconds}
 
 
-def model_centroids(parameters, steps: np.ndarray, step_m: float, focal_px: float) -> np.ndarray:
-    """[SEED001] Eq. 15-16: the modelled centroids (N, 2) [px] at stage steps ``steps``."""
+def model_centroids(parameters, steps: np.ndarray, step_m: float, focal_px) -> np.ndarray:
+    """[SEED001] Eq. 15-16: the modelled centroids (N, 2) [px] at stage
+    steps ``steps``; ``focal_px`` is f in pixels, one number or (f_x, f_y)
+    for non-square pixels."""
     bx, by, beta_x, beta_y, z0, gamma = parameters
+    fx, fy = np.broadcast_to(np.asarray(focal_px, float), (2,))
     z = z0 + np.asarray(steps, float) * step_m / math.cos(gamma)
     x = bx - z * math.tan(beta_x)
     y = by - z * math.tan(beta_y)
-    return np.column_stack([focal_px * x / z, focal_px * y / z])
+    return np.column_stack([fx * x / z, fy * y / z])
 
 
 def _residuals(parameters, steps, step_m, focal_px, measured):
     return (model_centroids(parameters, steps, step_m, focal_px) - measured).ravel()
 
 
-def fit_nelder_mead(measured_px: np.ndarray, steps: np.ndarray, step_m: float, focal_px: float,
+def fit_nelder_mead(measured_px: np.ndarray, steps: np.ndarray, step_m: float, focal_px,
                     initial) -> CalibrationFit:
     """The paper's fit: six-dimensional Nelder-Mead on Eq. 13."""
     t0 = time.perf_counter()
@@ -81,7 +86,7 @@ def fit_nelder_mead(measured_px: np.ndarray, steps: np.ndarray, step_m: float, f
     return CalibrationFit(p, np.full(6, np.nan), rms, -1, np.zeros((0, 6)), "nelder-mead", time.perf_counter() - t0)
 
 
-def fit_levenberg_marquardt(measured_px: np.ndarray, steps: np.ndarray, step_m: float, focal_px: float,
+def fit_levenberg_marquardt(measured_px: np.ndarray, steps: np.ndarray, step_m: float, focal_px,
                             initial, fix_gamma: bool = True, rank_tolerance: float = 1e-8) -> CalibrationFit:
     """Levenberg-Marquardt (``scipy.optimize.least_squares``) on Eq. 14's
     residuals, gamma held at ``initial`` when ``fix_gamma`` (module doc).
@@ -131,3 +136,59 @@ def _jacobian(parameters, steps, step_m, focal_px, scale, h: float = 1e-6) -> np
         cols.append((model_centroids(parameters + d, steps, step_m, focal_px)
                      - model_centroids(parameters - d, steps, step_m, focal_px)).ravel() / (2 * h))
     return np.column_stack(cols)
+
+
+# --------------------------------------------------------------------------- a whole grid
+METHODS = {"levenberg-marquardt": fit_levenberg_marquardt, "nelder-mead": fit_nelder_mead}
+
+
+@dataclass(frozen=True)
+class GridCalibration:
+    """Each beam's fit over a sweep, and the residuals the paper reports
+    (Fig. 18): the centroid residual [px] and the distance residual [m] of
+    every logged spot -- the depth triangulated from its measured centroid
+    with its beam's fitted line (Eq. 11-12) minus the fitted Z_i -- (steps,
+    beams), NaN where a spot was not logged."""
+
+    fits: tuple[CalibrationFit, ...]
+    centroid_residual_px: np.ndarray
+    distance_residual_m: np.ndarray
+
+    @property
+    def centroid_rms_px(self) -> float:
+        r = self.centroid_residual_px
+        return float(np.sqrt(np.nanmean(np.sum(r**2, axis=-1))))
+
+    @property
+    def distance_rms_m(self) -> float:
+        return float(np.sqrt(np.nanmean(self.distance_residual_m**2)))
+
+
+def calibrate_grid(measured_px: np.ndarray, steps: np.ndarray, step_m: float, focal_px, initial: np.ndarray,
+                   method: str = "levenberg-marquardt", min_steps: int = 6) -> GridCalibration:
+    """Fit every beam of a sweep by ``method`` (:data:`METHODS`).
+
+    ``measured_px`` (steps, beams, 2): undistorted centroids relative to
+    the principal point, NaN where a spot was not found; ``initial``
+    (beams, 6) the starting parameters (the design). A beam logged at
+    fewer than ``min_steps`` steps cannot be calibrated: ValueError."""
+    if method not in METHODS:
+        raise ValueError(f"calibration method must be one of {', '.join(METHODS)} (got {method!r})")
+    measured_px = np.asarray(measured_px, float)
+    steps = np.asarray(steps, float)
+    fits, cres, dres = [], np.full(measured_px.shape, np.nan), np.full(measured_px.shape[:2], np.nan)
+    fx, fy = np.broadcast_to(np.asarray(focal_px, float), (2,))
+    for k in range(measured_px.shape[1]):
+        ok = np.all(np.isfinite(measured_px[:, k]), axis=1)
+        if ok.sum() < min_steps:
+            raise ValueError(f"beam {k}: found at {int(ok.sum())} of {len(steps)} steps; "
+                             f"a calibration needs at least {min_steps}")
+        fit = METHODS[method](measured_px[ok, k], steps[ok], step_m, (fx, fy), initial[k])
+        fits.append(fit)
+        model = model_centroids(fit.parameters, steps[ok], step_m, (fx, fy))
+        cres[ok, k] = measured_px[ok, k] - model
+        bx, by, beta_x, beta_y, z0, gamma = fit.parameters
+        sight = np.column_stack([measured_px[ok, k, 0] / fx, measured_px[ok, k, 1] / fy, np.ones(ok.sum())])
+        q = closest_point_on_laser([bx, by, 0.0], laser_direction(beta_x, beta_y), sight)
+        dres[ok, k] = q[:, 2] - (z0 + steps[ok] * step_m / math.cos(gamma))
+    return GridCalibration(tuple(fits), cres, dres)

@@ -94,7 +94,7 @@ def laser_tiles(rs: RenderScene, group: str, centres: np.ndarray, spp: int | Non
 
 def render_passes(rs: RenderScene, spp: int | None = None, seed: int | None = None,
                   quality: str | None = None, progress=None, distort: bool = True,
-                  ground_plane: tuple[np.ndarray, np.ndarray] | None = None) -> Passes:
+                  ground_plane: tuple[np.ndarray, np.ndarray] | None = None, only_lit: bool = False) -> Passes:
     """Every light group of ``rs`` at its current pose.
 
     Ambient groups (Sun, sky, LEDs) are rendered over the full frame and,
@@ -110,11 +110,16 @@ def render_passes(rs: RenderScene, spp: int | None = None, seed: int | None = No
     ``distort=False`` returns the pinhole passes (for image-space
     post-processing before the lens distortion). ``ground_plane`` (point,
     normal) is the local ground the dot truth's heights and expected
-    positions refer to (default: the terrain plane).
+    positions refer to (default: the terrain plane). ``only_lit`` skips
+    the groups no frame of the scene lights (disabled projectors and LEDs:
+    their frame weight is always 0) and returns them as zero images.
     """
     seed = rs.cfg.render.seed if seed is None else seed
     out = Passes({}, cast_all_dots(rs, ground_plane))
     for gi, group in enumerate(rs.groups):
+        if only_lit and not rs.lit(group):
+            out.images[group] = np.zeros((rs.height, rs.width), np.float32)
+            continue
         if progress:
             progress(group)
         frame_seed, refine_seed = _pass_seed(seed, gi), _pass_seed(seed, gi, 1)

@@ -169,6 +169,15 @@ class RenderScene:
         sid = table.get(group)
         return None if sid is None else self._sensors[sid]
 
+    def lit(self, group: str) -> bool:
+        """Whether some frame of the scene lights ``group`` (an enabled
+        projector, enabled LEDs, the Sun and sky)."""
+        if group in self.projectors:
+            return self.projectors[group].enabled
+        if group == LEDS:
+            return self.cfg.leds is not None and self.cfg.leds.enabled
+        return True
+
     def integrator(self, group: str, quality: str | None = None):
         """The integrator a pass of ``group`` uses at ``quality``."""
         quality = quality or self.cfg.render.quality

@@ -306,6 +306,8 @@ def _pixl_target(scene: Scene) -> list[Body]:
         parts = [(m, surf.albedo) for m in targets.step_target(t)]
     elif t.kind == "abraded_basalt":
         parts = [(m, surf.albedo) for m in targets.abraded_basalt(t, _rng(scene, 4))]
+    elif t.kind == "pebble":
+        parts = [(m, surf.albedo) for m in targets.pebble_target(t)]
     else:
         h, (uo, vo) = t.size_m / 2, t.offset_m
         parts = [(targets._rect(-h + uo, h + uo, -h + vo, h + vo), surf.albedo)]

@@ -86,6 +86,17 @@ def abraded_basalt(t: PixlTarget, rng: np.random.Generator) -> list[trimesh.Trim
     return [grid_mesh(U, V, W)]
 
 
+def pebble_target(t: PixlTarget) -> list[trimesh.Trimesh]:
+    """A plane with a sphere half sunk into it: the pebble stands
+    ``pebble_radius_m`` proud of the plane at ``pebble_offset_m`` (plus the
+    target's ``offset_m``)."""
+    h, (uo, vo) = t.size_m / 2, t.offset_m
+    plane = _rect(-h + uo, h + uo, -h + vo, h + vo)
+    pebble = trimesh.creation.icosphere(subdivisions=4, radius=t.pebble_radius_m)
+    pebble.apply_translation([uo + t.pebble_offset_m[0], vo + t.pebble_offset_m[1], 0.0])
+    return [plane, pebble]
+
+
 def target_frame(point_m: np.ndarray, normal: np.ndarray) -> np.ndarray:
     """4x4 transform from target (u, v, w) to rover coordinates."""
     w = normal / np.linalg.norm(normal)

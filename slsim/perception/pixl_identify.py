@@ -1,0 +1,333 @@
+"""Location maps and spot identification ([SEED001] Sec III).
+
+**Location maps.** Each beam's spot can only appear where its calibrated
+line (Eq. 16) images over the working depth range: a trajectory on an
+epipolar line. Its map is every pixel within the spot's radius of that
+trajectory, dilated by ``dilate_px`` (2 px in the paper) for errors. A
+spot whose centroid lies in exactly one map is that beam's.
+
+**Where maps overlap.** The paper designs its grids so they do not; a
+grid whose rows lie along the baseline shares one epipolar line per row,
+and its beams' maps overlap along it. Identification then uses two
+constraints:
+
+1. *Order.* Along an epipolar line the spots keep their beams' order
+   (as in stereo, unless the depth jumps by more than the beam spacing
+   between neighbouring spots). The spots of a group of overlapping maps
+   are given to its beams by every increasing assignment that respects
+   map membership (missing spots leave gaps); a full row has exactly one.
+   Neighbouring pieces of one spot -- split by the shadow of a step
+   (Fig. 15) -- may share a beam; their centroid is then their combined
+   one (Eq. 9-10's moments add). Assignments that give the most beams a
+   spot, with the fewest spots left out, are kept.
+2. *Surface.* Of several assignments, the one whose triangulated points
+   agree best with the depths of their nearest already-identified
+   neighbours in the image (another row's spots; with none, one plane
+   through the frame) is chosen; a choice with too little margin is
+   flagged ``ambiguous``, never silently trusted.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from slsim.perception.pixl_instrument import PixlCalibration, fit_plane
+from slsim.perception.pixl_spots import Spot
+from slsim.physics.optics import CameraModel
+
+#: Status of each spot's identification: its beam is the only one its
+#: map allows (``unique``), the only one in order (``ordered``), chosen by
+#: the surface (``plane``) or not sure (``ambiguous``); or it is left out
+#: (``stray``: a spot too many in its maps; ``outside``: in no map).
+STATUSES = ("unique", "ordered", "plane", "ambiguous", "stray", "outside")
+#: Pieces of one spot may lie this many spot radii apart, edge to edge
+#: (the 0.93 mm step of Fig. 15 shadows 0.7 mm of the lower side: 18 px,
+#: 2 radii, at 53 mm).
+MERGE_RADII = 2.5
+#: Most assignments tried per group of overlapping maps, and jointly.
+MAX_HYPOTHESES = 4096
+
+
+@dataclass(frozen=True)
+class LocationMaps:
+    """One boolean map (H, W) per beam, the trajectories they were drawn
+    from (raw pixels, (beams, samples, 2)), and the overlapping pairs with
+    their shared pixel counts."""
+
+    maps: np.ndarray
+    trajectories_px: np.ndarray
+    overlaps: dict[tuple[int, int], int]
+    radius_px: float
+
+    def members(self, centroid_px: np.ndarray) -> np.ndarray:
+        """Beams whose maps hold the (raw) pixel of ``centroid_px``."""
+        x, y = np.floor(np.asarray(centroid_px, float)).astype(int)
+        h, w = self.maps.shape[1:]
+        if not (0 <= x < w and 0 <= y < h):
+            return np.zeros(0, int)
+        return np.flatnonzero(self.maps[:, y, x])
+
+    def groups(self) -> list[list[int]]:
+        """Beams joined by overlapping maps (connected components)."""
+        n = len(self.maps)
+        parent = list(range(n))
+
+        def root(i):
+            while parent[i] != i:
+                parent[i] = parent[parent[i]]
+                i = parent[i]
+            return i
+
+        for i, j in self.overlaps:
+            parent[root(i)] = root(j)
+        out: dict[int, list[int]] = {}
+        for i in range(n):
+            out.setdefault(root(i), []).append(i)
+        return list(out.values())
+
+    def report(self) -> dict:
+        return {"beams": int(len(self.maps)), "radius_px": self.radius_px,
+                "overlapping_pairs": len(self.overlaps),
+                "overlaps": [{"beams": [int(i), int(j)], "pixels": int(n)} for (i, j), n in sorted(self.overlaps.items())],
+                "groups": self.groups()}
+
+
+def location_maps(calibration: PixlCalibration, camera: CameraModel, dilate_px: float = 2.0,
+                  depth_range_m: tuple[float, float] | None = None, samples: int = 400) -> LocationMaps:
+    """Every beam's location map (module doc) over ``depth_range_m``
+    (default: the calibrated range): the trajectory of its spot, distorted
+    onto the raw image, widened by the spot radius plus ``dilate_px``."""
+    z0, z1 = depth_range_m or calibration.depth_range_m
+    depths = np.linspace(z0, z1, samples)
+    h, w = camera.height_px, camera.width_px
+    radius = calibration.spot_radius_px + dilate_px
+    maps, trajectories = [], []
+    for k in range(len(calibration.beams)):
+        uv = camera.distort(calibration.project(k, depths))
+        trajectories.append(uv)
+        line = np.zeros((h, w), bool)
+        # Dense enough that the polyline's pixels touch: resample at 0.5 px.
+        seg = np.hypot(*np.diff(uv, axis=0).T)
+        t = np.concatenate([[0], np.cumsum(seg)])
+        fine = np.linspace(0, t[-1], max(int(t[-1] / 0.5), 2))
+        px = np.column_stack([np.interp(fine, t, uv[:, 0]), np.interp(fine, t, uv[:, 1])])
+        ix, iy = np.floor(px[:, 0]).astype(int), np.floor(px[:, 1]).astype(int)
+        ok = (ix >= 0) & (ix < w) & (iy >= 0) & (iy < h)
+        line[iy[ok], ix[ok]] = True
+        if not line.any():
+            maps.append(line)
+            continue
+        maps.append(ndimage.distance_transform_edt(~line) <= radius)
+    maps = np.array(maps)
+    overlaps = {}
+    for i, j in itertools.combinations(range(len(maps)), 2):
+        n = int(np.count_nonzero(maps[i] & maps[j]))
+        if n:
+            overlaps[(i, j)] = n
+    return LocationMaps(maps, np.array(trajectories), overlaps, radius)
+
+
+@dataclass(frozen=True)
+class Identification:
+    """Beam of each spot (-1: none), each spot's status (:data:`STATUSES`),
+    the beams no spot was given to, and the plane the choice used (or None)."""
+
+    beam_of_spot: np.ndarray
+    status: tuple[str, ...]
+    missing_beams: tuple[int, ...]
+    plane_rms_m: float | None
+
+    @property
+    def trusted(self) -> np.ndarray:
+        """Spots whose beam is known without doubt (not ambiguous or outside)."""
+        return np.array([s in ("unique", "ordered", "plane") for s in self.status], bool)
+
+
+def _along(maps: LocationMaps, beams: list[int]) -> np.ndarray:
+    """The direction the group's trajectories run (unit 2-vector)."""
+    d = np.concatenate([np.diff(maps.trajectories_px[b][[0, -1]], axis=0) for b in beams])
+    v = d.sum(axis=0)
+    return v / max(np.hypot(*v), 1e-12)
+
+
+def _box_gap_px(a: tuple[int, int, int, int], b: tuple[int, int, int, int]) -> float:
+    """Distance between two boxes (y0, y1, x0, x1) [px]; 0 if they overlap."""
+    gy = max(0, a[0] - b[1], b[0] - a[1])
+    gx = max(0, a[2] - b[3], b[2] - a[3])
+    return float(np.hypot(gx, gy))
+
+
+def _assignments(spot_members: list[set[int]], beams_sorted: list[int], boxes: list,
+                 signals: np.ndarray, merge_px: float, spot_signal: float) -> list[tuple[int, ...]]:
+    """Every increasing assignment of spots (in order) to beams (in order),
+    each spot to a beam whose map holds it; a spot may share its
+    predecessor's beam (pieces of one spot: boxes less than ``merge_px``
+    apart, together no brighter than 1.5 typical spots, ``spot_signal``)
+    or be left out (-1). Kept: those giving the most beams a spot, then with the
+    fewest spots left out, then leaving out the least signal."""
+    order = {b: i for i, b in enumerate(beams_sorted)}
+    best: list[tuple[int, ...]] = []
+    best_key = (-1, 0, 0.0)
+
+    def walk(j: int, last: int, chosen: tuple[int, ...], prev: int):
+        nonlocal best, best_key
+        if j == len(spot_members):
+            key = (len({c for c in chosen if c >= 0}), -sum(c < 0 for c in chosen),
+                   -round(float(sum(signals[i] for i, c in enumerate(chosen) if c < 0)), 6))
+            if key > best_key:
+                best, best_key = [chosen], key
+            elif key == best_key and len(best) < MAX_HYPOTHESES:
+                best.append(chosen)
+            return
+        for b in sorted(spot_members[j], key=order.get):
+            if order[b] > last:
+                walk(j + 1, order[b], chosen + (b,), j)
+            elif (prev >= 0 and chosen[prev] == b and chosen.count(b) == 1
+                  and _box_gap_px(boxes[j], boxes[prev]) <= merge_px
+                  and signals[j] + signals[prev] <= 1.5 * spot_signal):
+                walk(j + 1, last, chosen + (b,), j)
+        walk(j + 1, last, chosen + (-1,), prev)  # a stray spot, left out
+
+    walk(0, -1, (), -1)
+    return best
+
+
+def identify(spots: list[Spot], maps: LocationMaps, calibration: PixlCalibration,
+             margin: float = 4.0) -> Identification:
+    """Give each spot its beam (module doc). An assignment chosen by the
+    plane is ``plane`` when the next best fits at least ``margin`` times
+    worse (sum of squared distances), else ``ambiguous``."""
+    n = len(spots)
+    beam_of = -np.ones(n, int)
+    status = ["outside"] * n
+    members = [set(maps.members(s.centroid_px).tolist()) for s in spots]
+    open_groups = []  # (spot indices, hypotheses) still to choose
+    typical = float(np.median([s.signal_dn for s in spots])) if spots else 0.0
+    for group in maps.groups():
+        g = set(group)
+        idx = [j for j in range(n) if members[j] and members[j] <= g]
+        if not idx:
+            continue
+        along = _along(maps, group)
+        mid = maps.trajectories_px[:, maps.trajectories_px.shape[1] // 2]
+        beams_sorted = sorted(group, key=lambda b: float(mid[b] @ along))
+        idx.sort(key=lambda j: float(spots[j].centroid_px @ along))
+        signals = np.array([spots[j].signal_dn for j in idx])
+        hyps = _assignments([members[j] for j in idx], beams_sorted, [spots[j].box for j in idx], signals,
+                            MERGE_RADII * calibration.spot_radius_px, typical)
+        if len(hyps) == 1:
+            for j, b in zip(idx, hyps[0]):
+                beam_of[j] = b
+                status[j] = ("unique" if len(group) == 1 else "ordered") if b >= 0 else "stray"
+        else:
+            open_groups.append((idx, hyps))
+    plane_rms = None
+    if open_groups:
+        plane_rms = _choose_by_plane(spots, calibration, beam_of, status, open_groups, margin)
+    found = set(beam_of[beam_of >= 0].tolist())
+    missing = tuple(b for b in range(len(calibration.beams)) if b not in found)
+    return Identification(beam_of, tuple(status), missing, plane_rms)
+
+
+def merged_centroids(spots: list[Spot], members: list[int]) -> np.ndarray:
+    """The centroid [px] of several pieces of one spot: their signal-weighted
+    mean, which is Eq. 9-10 over their union."""
+    w = np.array([spots[j].signal_dn for j in members])
+    c = np.array([spots[j].centroid_px for j in members])
+    return (w[:, None] * c).sum(axis=0) / max(w.sum(), 1e-300)
+
+
+def _points(spots, calibration, pairs) -> np.ndarray:
+    """Triangulated points (M, 3) of (spot, beam) pairs; pieces sharing a
+    beam are averaged into one point."""
+    by_beam: dict[int, list[int]] = {}
+    for j, b in pairs:
+        by_beam.setdefault(b, []).append(j)
+    pts = [calibration.triangulate(b, spots[js[0]].undistorted_px if len(js) == 1 else
+                                   _undistorted_merge(spots, js))[0] for b, js in by_beam.items()]
+    return np.array(pts).reshape(-1, 3)
+
+
+def _undistorted_merge(spots, js) -> np.ndarray:
+    w = np.array([spots[j].signal_dn for j in js])
+    u = np.array([spots[j].undistorted_px for j in js])
+    return (w[:, None] * u).sum(axis=0) / max(w.sum(), 1e-300)
+
+
+def _plane_cost(spots, calibration, fixed_pairs, pairs) -> float:
+    """How far ``pairs``' points are from the surface the others define:
+    with identified neighbours, the squared depth differences to the two
+    nearest of them in the image (capped at 5 mm); else the squared
+    distances of all points from one fitted plane."""
+    pts = _points(spots, calibration, pairs)
+    if len(fixed_pairs) >= 2 and len(pairs):
+        fixed = _points(spots, calibration, fixed_pairs)
+        where = np.array([spots[j].centroid_px for j, _ in fixed_pairs])
+        beams = [b for _, b in fixed_pairs]
+        # One image position per fixed beam, in the order _points returns them.
+        pos = np.array([where[[i for i, bb in enumerate(beams) if bb == b]].mean(axis=0)
+                        for b in dict.fromkeys(beams)])
+        mine = {}
+        for j, b in pairs:
+            mine.setdefault(b, []).append(spots[j].centroid_px)
+        cost = 0.0
+        for p, cs in zip(pts, mine.values()):
+            d = np.hypot(*(pos - np.mean(cs, axis=0)).T)
+            near = np.argsort(d)[:2]
+            cost += float(np.sum(np.minimum((fixed[near, 2] - p[2]) ** 2, 5e-3**2)))
+        return cost
+    allpts = _points(spots, calibration, fixed_pairs + pairs)
+    try:
+        plane = fit_plane(allpts)
+    except ValueError:
+        return float("inf")
+    return float(np.sum(plane.signed_distance_m(allpts) ** 2))
+
+
+def _choose_by_plane(spots, calibration, beam_of, status, open_groups, margin) -> float | None:
+    """Choose each open group's assignment by its agreement with the
+    surface (module doc), jointly when the combinations are few, else
+    group by group against everything fixed so far."""
+    fixed = [(j, int(b)) for j, b in enumerate(beam_of) if b >= 0]
+    combos = int(np.prod([len(h) for _, h in open_groups], dtype=float))
+    groups = [[list(zip(idx, h)) for h in hyps] for idx, hyps in open_groups]
+    choice = [0] * len(groups)
+    costs_of: list[np.ndarray] = [np.zeros(0)] * len(groups)  # per group: the cost of each of its assignments
+    if len(fixed) >= 2:  # each group against the identified spots
+        for gi, g in enumerate(groups):
+            costs_of[gi] = np.array([_plane_cost(spots, calibration, fixed, [p for p in h if p[1] >= 0]) for h in g])
+            choice[gi] = int(np.argmin(costs_of[gi]))
+    elif combos <= MAX_HYPOTHESES:
+        scored = {}
+        for pick in itertools.product(*[range(len(g)) for g in groups]):
+            pairs = [p for gi, k in enumerate(pick) for p in groups[gi][k] if p[1] >= 0]
+            scored[pick] = _plane_cost(spots, calibration, fixed, pairs)
+        choice = list(min(scored, key=scored.get))
+        for gi, g in enumerate(groups):  # each assignment of a group, the others as chosen
+            costs_of[gi] = np.array([scored[tuple(k if gj == gi else c for gj, c in enumerate(choice))]
+                                     for k in range(len(g))])
+    else:
+        for _ in range(3):  # coordinate descent
+            for gi, g in enumerate(groups):
+                others = [p for gj, k in enumerate(choice) if gj != gi for p in groups[gj][k] if p[1] >= 0]
+                costs_of[gi] = np.array([_plane_cost(spots, calibration, fixed + others, [p for p in h if p[1] >= 0])
+                                         for h in g])
+                choice[gi] = int(np.argmin(costs_of[gi]))
+    for gi, g in enumerate(groups):
+        c = costs_of[gi]
+        # The assignments that fit nearly as well as the chosen one: a spot
+        # is sure when they all give it the same beam.
+        near = [g[k] for k in range(len(g)) if np.isfinite(c[k]) and c[k] <= margin * max(c[choice[gi]], 1e-12)]
+        for pos, (j, b) in enumerate(g[choice[gi]]):
+            beam_of[j] = b
+            sure = np.isfinite(c[choice[gi]]) and all(h[pos][1] == b for h in near)
+            status[j] = "stray" if b < 0 else ("plane" if sure else "ambiguous")
+    pairs = [(j, int(b)) for j, b in enumerate(beam_of) if b >= 0]
+    try:
+        return fit_plane(_points(spots, calibration, pairs)).rms_m
+    except ValueError:
+        return None
