@@ -226,7 +226,14 @@ def identify(spots: list[Spot], maps: LocationMaps, calibration: PixlCalibration
         else:
             open_groups.append((idx, hyps))
     plane_rms = None
-    if open_groups:
+    rows_seen = sum(1 for group in maps.groups() if any(b in group for b in beam_of[beam_of >= 0])) + len(open_groups)
+    if open_groups and rows_seen < 2:
+        # One epipolar line alone: every assignment's points lie in its
+        # epipolar plane, so no surface can choose between them.
+        for idx, hyps in open_groups:
+            for j, b in zip(idx, hyps[0]):
+                beam_of[j], status[j] = b, ("ambiguous" if b >= 0 else "stray")
+    elif open_groups:
         plane_rms = _choose_by_plane(spots, calibration, beam_of, status, open_groups, margin)
     found = set(beam_of[beam_of >= 0].tolist())
     missing = tuple(b for b in range(len(calibration.beams)) if b not in found)

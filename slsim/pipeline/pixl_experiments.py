@@ -53,12 +53,12 @@ TARGETS = {"plane": {"kind": "plane", "size_m": 0.2},
 #: Default lateral scans [m] of the target under the centre beam (its
 #: spot's position u on the target): across the edge and the step at 0,
 #: and along the basalt's diameter from outside the abraded disc (edge at
-#: u = -12.5 mm) through its dimple (u = +6 mm).
+#: u = -12.5 mm, 7.5 mm of rock first) through its dimple (u = +6 mm).
 #: Targets whose relief splits a spot render in wider windows, at
 #: samples per pixel that keep the cost of a frame (the pieces of a spot
 #: split by the 0.93 mm step lie 45 px apart; 96 px windows at 64 spp).
 WIDE_WINDOWS = {"step": (96, 64), "basalt": (96, 64)}
-SCANS_M = {"edge": (-0.003, 0.003, 0.0002), "step": (-0.003, 0.003, 0.0002), "basalt": (-0.016, 0.010, 0.0005)}
+SCANS_M = {"edge": (-0.003, 0.003, 0.0002), "step": (-0.003, 0.003, 0.0002), "basalt": (-0.020, 0.010, 0.0005)}
 
 
 def _seeds(seed: int, tag: int, n: int) -> np.ndarray:
@@ -299,24 +299,37 @@ def profile(points: np.ndarray, plane_points: np.ndarray) -> tuple[np.ndarray, o
     return plane.signed_distance_m(points.reshape(-1, 3)).reshape(points.shape[:-1]), plane
 
 
+def _outside_run(h: np.ndarray, on_plane_m: float = 0.3e-3, run: int = 3) -> np.ndarray:
+    """The scan's first positions, before the profile settles on the
+    abraded plane (``run`` ranged positions in a row within
+    ``on_plane_m`` of it): the rock outside the disc."""
+    on = np.abs(h) < on_plane_m
+    finite = np.flatnonzero(np.isfinite(h))
+    for i in range(len(finite) - run + 1):
+        if on[finite[i:i + run]].all():
+            return np.arange(len(h)) < finite[i]
+    return np.zeros(len(h), bool)
+
+
 def basalt_summary(scan: Scan) -> dict:
     """Fig. 21: the centre spot's height profile over the plane fitted to
     the abraded area (every spot of every frame, robustly), the dimple's
-    depth (deepest point) and the abrasion edge's step (median height of
-    the rock outside the disc), measured and from the ray-cast geometry
-    computed the same way at the positions where the spot was ranged."""
+    depth (the deepest point on the disc) and the abrasion edge's step
+    (the median height of the rock the scan starts on, outside the disc),
+    measured and from the ray-cast geometry, computed the same way at the
+    positions where the spot was ranged."""
     out = {}
     ranged = np.isfinite(scan.points_m[:, scan.centre, 2])
     for name, pts in (("measured", scan.points_m), ("geometry", scan.truth_points_m)):
         h, plane = profile(pts[:, scan.centre], pts)
         h = np.where(ranged, h, np.nan)
-        inside = np.abs(h) < 0.5e-3
-        dimple = float(-np.nanmin(h))
-        outside = h > 1.0e-3
-        edge = float(np.nanmedian(h[outside])) if outside.any() else float("nan")
-        out[name] = {"dimple_depth_mm": dimple * 1e3, "edge_step_mm": edge * 1e3,
+        outside = _outside_run(h)
+        disc = np.where(outside, np.nan, h)
+        out[name] = {"dimple_depth_mm": float(-np.nanmin(disc)) * 1e3,
+                     "edge_step_mm": float(np.nanmedian(h[outside])) * 1e3 if np.isfinite(h[outside]).any()
+                     else float("nan"),
                      "plane_rms_um": plane.rms_m * 1e6, "profile_mm": (h * 1e3).tolist(),
-                     "points_on_plane": int(inside.sum())}
+                     "outside_positions": int(np.isfinite(h[outside]).sum())}
     m, g = out["measured"], out["geometry"]
     out["dimple_error_mm"] = m["dimple_depth_mm"] - g["dimple_depth_mm"]
     out["edge_error_mm"] = m["edge_step_mm"] - g["edge_step_mm"]

@@ -1,0 +1,114 @@
+"""PIXL ranging on rendered frames ([SEED001] Sec III-VI): identification
+of every visible spot, centroids against the Cramér-Rao bound, a
+calibration sweep against the rendered rig, and the command line's
+refusals. Small sweeps and few noise draws keep it to about a minute."""
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from support import ROOT, load
+
+from slsim.pipeline.pixl import PixlBench, design_calibration
+from slsim.pipeline.pixl_calibrate import StageSweep, run_calibration
+from slsim.pipeline.pixl_experiments import TARGETS, Ranging, centroid_accuracy
+
+pytestmark = pytest.mark.render
+
+
+def test_identification_on_the_shipped_tilted_basalt_frame():
+    """The shipped dense scene as rendered: abraded basalt 37 deg off the
+    camera's axis in Mars daylight, so each row's spots step 1.4 mm in
+    depth, and the dimple hides beam 9's centre. Every spot ranged is its
+    own beam's -- the ray-cast centre nearest its centroid, within 2 px --
+    and no beam is ranged from a spot that is not there."""
+    from slsim.perception.pixl_identify import location_maps
+    from slsim.perception.pixl_ranging import measure
+
+    scene = load("pixl_dense")
+    bench = PixlBench(scene)
+    frame = bench.frame(bench.home, seed=2)
+    cal = design_calibration(scene, bench.camera, (0.043, 0.063), 9.0)
+    m = measure(frame.difference_dn, bench.camera, cal, location_maps(cal, bench.camera))
+    truth = frame.truth.pixel_uv
+    ranged = np.flatnonzero(m.trusted)
+    assert len(ranged) >= 14
+    for b in ranged:
+        d = np.hypot(*(truth - m.centroid_px[b]).T)
+        assert int(np.argmin(d)) == b and d[b] < 2.0
+    seen = frame.truth.visible
+    assert set(np.flatnonzero(seen)) <= set(ranged)
+    assert np.all(np.isnan(m.points_m[~m.trusted]))
+
+
+def test_centroids_reach_the_cramer_rao_bound_without_speckle():
+    """A uniform plane at 53 mm, one render, 24 noise draws: the Gaussian
+    fit's scatter is within 1.5x each spot's Cramér-Rao bound (rendered
+    spot, background, read noise and the ADC's codes) -- and not below
+    0.7x of it: a bound the estimator beats would be wrong; Eq. 9-10's
+    moments stay within 1.5x at the median. 24 draws estimate a sigma to
+    +-15 % (1 sigma), so the worst of 30 may reach 1.5 x 1.45."""
+    scene = load("pixl_dense")
+    fit = centroid_accuracy(Ranging(scene, TARGETS["plane"], method="gaussian"), frames=24, seed=1)
+    ratio = fit.scatter_px / fit.crlb_px
+    assert 0.7 < np.median(ratio) < 1.5
+    assert np.max(ratio) < 1.5 * 1.45
+    moments = centroid_accuracy(Ranging(scene, TARGETS["plane"]), frames=24, seed=1)
+    assert np.median(moments.scatter_px / moments.crlb_px) < 1.5
+    # and both land on the ray-cast spot centres to a few hundredths of a pixel
+    assert fit.error_rms_px < 0.05 and moments.error_rms_px < 0.05
+
+
+def test_a_rendered_calibration_sweep_recovers_the_rig():
+    """Nine stage positions 2.5 mm apart over 20-40 mm at 64 spp: the
+    residuals beat the paper's (0.22 px, 15.85 um), the rank check finds
+    the stage angle unobservable, and each beam's fitted baseline and
+    angle agree with the rendered rig's within 4 of their own sigmas."""
+    scene = load("pixl_dense")
+    run = run_calibration(scene, StageSweep(step_m=2.5e-3, seed=3), laser_spp=64)
+    r = run.report()
+    assert r["centroid_residual_px"] < 0.5 and r["distance_residual_um"] < 50
+    assert r["rank"] == 5 and abs(r["unobservable"][0]["gamma_rad"]) > 0.99
+    for fit, truth in zip(run.lm.fits, run.truth_lines):
+        p, s = fit.parameters, fit.sigmas
+        assert abs(p[0] - truth.baseline_x_m) < 4 * s[0] + 1e-6
+        assert abs(p[2] - truth.beta_x_rad) < 4 * s[2] + 1e-6
+    nm = r["solvers"]["nelder-mead"]
+    assert nm["centroid_residual_px"] == pytest.approx(r["centroid_residual_px"], rel=1e-3)
+
+
+def _slsim(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "slsim.cli", *args], capture_output=True, text=True, cwd=cwd)
+
+
+def test_cli_refuses_bad_calibration_files_and_options(tmp_path):
+    """One ``slsim: error:`` line naming the file and field, exit 2, no
+    traceback and no output folder."""
+    scene = str(ROOT / "scenes" / "pixl_dense.yaml")
+    bad = tmp_path / "cal.json"
+    bad.write_text(json.dumps({"format": "slsim.pixl_calibration/1", "projector": "dense", "beams": []}))
+    cases = [
+        (["pixl", "measure", scene, "--target", "basalt", "-o", "out", "--calibration", str(bad)], "cal.json: beams"),
+        (["pixl", "measure", scene, "--target", "rock", "-o", "out"], "--target"),
+        (["pixl", "calibrate", scene, "-o", "out", "--step-mm", "0"], "--step-mm"),
+        (["pixl", "calibrate", scene, "-o", "out", "--range-mm", "20"], "--range-mm"),
+        (["pixl", "budget", scene, "--samples", "3"], "--samples"),
+    ]
+    for args, message in cases:
+        r = _slsim(*args, cwd=tmp_path)
+        assert r.returncode == 2, (args, r.stderr)
+        assert r.stderr.startswith("slsim: error:") and message in r.stderr and "Traceback" not in r.stderr
+        assert not (tmp_path / "out").exists()
+
+
+def test_cli_budget_prints_table_2_beside_slsim():
+    r = _slsim("pixl", "budget", str(ROOT / "scenes" / "pixl_dense.yaml"), "--json", "--samples", "2000",
+               cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    data = json.loads(r.stdout)
+    assert data["table_2_total_mm"] == 0.7
+    assert {row["standoff_mm"] for row in data["standoffs"]} == {20.0, 30.0, 40.0}
+    assert all(math.isfinite(row["total"]["three_sigma_mm"]) for row in data["standoffs"])
