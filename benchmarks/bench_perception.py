@@ -95,3 +95,33 @@ def pixl_calibration() -> Result:
     t_nm = best_of(lambda: fit_nelder_mead(measured, steps, step_m, focal, start), repeat=5)
     return Result("perception.pixl_calibration", f"residual {lm.residual_px:.3f} px (LM) / {nm.residual_px:.3f} px "
                   f"(Nelder-Mead); Jacobian rank {lm.rank} of 6", t_lm, t_nm, "Nelder-Mead, the paper's solver")
+
+
+@case("perception.pixl_frame")
+def pixl_frame() -> Result:
+    """Seed 001's pipeline on one rendered 752x580 dense-grid frame (the
+    shipped tilted basalt in Mars daylight): detection, Eq. 9-10
+    centroids with distortion correction, identification by location maps
+    and Eq. 11-12 triangulation. Baseline: OpenCV's connected components
+    with statistics at the same threshold on the same difference image
+    (detection and plain centroids only)."""
+    import cv2
+
+    from slsim.config import load_scene
+    from slsim.perception.pixl_identify import location_maps
+    from slsim.perception.pixl_ranging import measure
+    from slsim.perception.pixl_spots import noise_sigma_dn
+    from slsim.pipeline.pixl import PixlBench, design_calibration
+
+    scene = load_scene("scenes/pixl_dense.yaml")
+    bench = PixlBench(scene)
+    frame = bench.frame(bench.home, seed=2)
+    cal = design_calibration(scene, bench.camera, (0.043, 0.063), 9.0)
+    maps = location_maps(cal, bench.camera)
+    diff = frame.difference_dn
+    m = measure(diff, bench.camera, cal, maps)
+    binary = (diff > 6 * noise_sigma_dn(diff)).astype(np.uint8)
+    t_slsim = best_of(lambda: measure(diff, bench.camera, cal, maps), repeat=5)
+    t_cv = best_of(lambda: cv2.connectedComponentsWithStats(binary, connectivity=8), repeat=5)
+    return Result("perception.pixl_frame", f"{1 / t_slsim:.0f} frames/s, {int(m.trusted.sum())} of 15 spots ranged",
+                  t_slsim, t_cv, "OpenCV connected components on the same threshold")

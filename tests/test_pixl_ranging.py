@@ -219,3 +219,31 @@ def test_table_2_budget_against_closed_forms():
     slope = wavelength_drift_range_error_m(z, b, -2, proj.wavelength_nm, period_x, dl,
                                            math.radians(proj.toe_in_x_deg)) / dl
     assert r["wavelength"]["sigma_mm"] == pytest.approx(abs(slope) * 3.0 * 1e3, rel=0.05)
+
+
+def test_two_spots_run_together_are_flagged_not_shifted(dense):
+    """Relief moves beam 0's spot onto beam 1's in every row (a rim 2 mm
+    proud): one blob as bright as two. It takes both beams, unranged
+    (``blended``), and the rest keep their own beams -- not the whole row
+    shifted by one, which fits a plane just as well."""
+    _, camera, cal, maps = dense
+    truth = _spots_on_plane(camera, cal, (0, 0, -1))
+    spots = []
+    for k, s, _ in truth:
+        if k % 5 == 0:
+            continue
+        if k % 5 == 1:
+            first = truth[k - 1][1]
+            c = (s.centroid_px + first.centroid_px) / 2
+            s = Spot(c, (s.undistorted_px + first.undistorted_px) / 2, 2e4, 200, 600, s.box)
+        spots.append(s)
+    ident = identify(spots, maps, cal)
+    for j, s in enumerate(spots):
+        row = round((s.centroid_px[1] - 223) / 66)
+        if s.signal_dn > 1.5e4:
+            assert ident.status[j] == "blended" and set(ident.blends[j]) == {5 * row, 5 * row + 1}
+        else:
+            assert ident.trusted[j]
+    assert ident.missing_beams == ()
+    assert sorted(ident.beam_of_spot[[j for j, s in enumerate(spots) if s.signal_dn < 1.5e4]].tolist()) == \
+        sorted(k for k in range(15) if k % 5 > 1)

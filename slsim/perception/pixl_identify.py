@@ -18,8 +18,11 @@ constraints:
    map membership (missing spots leave gaps); a full row has exactly one.
    Neighbouring pieces of one spot -- split by the shadow of a step
    (Fig. 15) -- may share a beam; their centroid is then their combined
-   one (Eq. 9-10's moments add). Assignments that give the most beams a
-   spot, with the fewest spots left out, are kept.
+   one (Eq. 9-10's moments add); a spot as bright as two may be two
+   neighbours' spots run together (a rim 2 mm proud moves a spot 50 px,
+   onto its neighbour) and take both their beams, unranged. Assignments
+   that give the most beams a spot, with the fewest spots left out, are
+   kept.
 2. *Surface.* Of several assignments, the one whose triangulated points
    agree best with the depths of their nearest already-identified
    neighbours in the image (another row's spots; with none, one plane
@@ -42,8 +45,13 @@ from slsim.physics.optics import CameraModel
 #: Status of each spot's identification: its beam is the only one its
 #: map allows (``unique``), the only one in order (``ordered``), chosen by
 #: the surface (``plane``) or not sure (``ambiguous``); or it is left out
-#: (``stray``: a spot too many in its maps; ``outside``: in no map).
-STATUSES = ("unique", "ordered", "plane", "ambiguous", "stray", "outside")
+#: (``stray``: a spot too many in its maps; ``outside``: in no map); or
+#: it is two neighbouring beams' spots run together (``blended``: relief
+#: moved one onto the other), present but not rangeable.
+STATUSES = ("unique", "ordered", "plane", "ambiguous", "blended", "stray", "outside")
+#: A spot this many times brighter than the frame's typical spot may be
+#: two spots run together.
+BLEND_SIGNAL = 1.6
 #: Pieces of one spot may lie this many spot radii apart, edge to edge
 #: (the 0.93 mm step of Fig. 15 shadows 0.7 mm of the lower side: 18 px,
 #: 2 radii, at 53 mm).
@@ -133,13 +141,15 @@ def location_maps(calibration: PixlCalibration, camera: CameraModel, dilate_px: 
 
 @dataclass(frozen=True)
 class Identification:
-    """Beam of each spot (-1: none), each spot's status (:data:`STATUSES`),
-    the beams no spot was given to, and the plane the choice used (or None)."""
+    """Beam of each spot (-1: none; a blended spot's first beam), each
+    spot's status (:data:`STATUSES`), the beams no spot was given to, the
+    plane the choice used (or None) and the blended spots' beam pairs."""
 
     beam_of_spot: np.ndarray
     status: tuple[str, ...]
     missing_beams: tuple[int, ...]
     plane_rms_m: float | None
+    blends: dict = None
 
     @property
     def trusted(self) -> np.ndarray:
@@ -176,8 +186,10 @@ def _assignments(spot_members: list[set[int]], beams_sorted: list[int], boxes: l
     def walk(j: int, last: int, chosen: tuple[int, ...], prev: int):
         nonlocal best, best_key
         if j == len(spot_members):
-            key = (len({c for c in chosen if c >= 0}), -sum(c < 0 for c in chosen),
-                   -round(float(sum(signals[i] for i, c in enumerate(chosen) if c < 0)), 6))
+            beams = [c for c in chosen if not isinstance(c, int)]
+            key = (len({c for c in chosen if isinstance(c, int) and c >= 0}) + 2 * len(beams),
+                   -sum(c == -1 for c in chosen),
+                   -round(float(sum(signals[i] for i, c in enumerate(chosen) if c == -1)), 6))
             if key > best_key:
                 best, best_key = [chosen], key
             elif key == best_key and len(best) < MAX_HYPOTHESES:
@@ -186,7 +198,10 @@ def _assignments(spot_members: list[set[int]], beams_sorted: list[int], boxes: l
         for b in sorted(spot_members[j], key=order.get):
             if order[b] > last:
                 walk(j + 1, order[b], chosen + (b,), j)
-            elif (prev >= 0 and chosen[prev] == b and chosen.count(b) == 1
+                nxt = order[b] + 1
+                if signals[j] >= BLEND_SIGNAL * spot_signal and nxt < len(beams_sorted):
+                    walk(j + 1, nxt, chosen + ((b, beams_sorted[nxt]),), -1)
+            elif (prev >= 0 and chosen[prev] == b and isinstance(b, int) and chosen.count(b) == 1
                   and _box_gap_px(boxes[j], boxes[prev]) <= merge_px
                   and signals[j] + signals[prev] <= 1.5 * spot_signal):
                 walk(j + 1, last, chosen + (b,), j)
@@ -206,6 +221,7 @@ def identify(spots: list[Spot], maps: LocationMaps, calibration: PixlCalibration
     status = ["outside"] * n
     members = [set(maps.members(s.centroid_px).tolist()) for s in spots]
     open_groups = []  # (spot indices, hypotheses) still to choose
+    blends: dict[int, tuple[int, int]] = {}
     typical = float(np.median([s.signal_dn for s in spots])) if spots else 0.0
     for group in maps.groups():
         g = set(group)
@@ -221,8 +237,7 @@ def identify(spots: list[Spot], maps: LocationMaps, calibration: PixlCalibration
                             MERGE_RADII * calibration.spot_radius_px, typical)
         if len(hyps) == 1:
             for j, b in zip(idx, hyps[0]):
-                beam_of[j] = b
-                status[j] = ("unique" if len(group) == 1 else "ordered") if b >= 0 else "stray"
+                _assign(j, b, ("unique" if len(group) == 1 else "ordered"), beam_of, status, blends)
         else:
             open_groups.append((idx, hyps))
     plane_rms = None
@@ -232,12 +247,25 @@ def identify(spots: list[Spot], maps: LocationMaps, calibration: PixlCalibration
         # epipolar plane, so no surface can choose between them.
         for idx, hyps in open_groups:
             for j, b in zip(idx, hyps[0]):
-                beam_of[j], status[j] = b, ("ambiguous" if b >= 0 else "stray")
+                _assign(j, b, "ambiguous", beam_of, status, blends)
     elif open_groups:
-        plane_rms = _choose_by_plane(spots, calibration, beam_of, status, open_groups, margin)
-    found = set(beam_of[beam_of >= 0].tolist())
+        plane_rms = _choose_by_plane(spots, calibration, beam_of, status, blends, open_groups, margin)
+    found = set(beam_of[beam_of >= 0].tolist()) | {b for pair in blends.values() for b in pair}
     missing = tuple(b for b in range(len(calibration.beams)) if b not in found)
-    return Identification(beam_of, tuple(status), missing, plane_rms)
+    return Identification(beam_of, tuple(status), missing, plane_rms, blends)
+
+
+def _assign(j: int, b, label: str, beam_of, status, blends) -> None:
+    """Give spot ``j`` beam ``b`` (an int, -1, or a blended pair) with ``label``."""
+    if isinstance(b, tuple):
+        beam_of[j], status[j], blends[j] = b[0], "blended", b
+    else:
+        beam_of[j], status[j] = b, (label if b >= 0 else "stray")
+
+
+def _ranged(pair) -> bool:
+    """A (spot, beam) pair whose spot can be triangulated on one beam."""
+    return isinstance(pair[1], (int, np.integer)) and pair[1] >= 0
 
 
 def merged_centroids(spots: list[Spot], members: list[int]) -> np.ndarray:
@@ -295,23 +323,23 @@ def _plane_cost(spots, calibration, fixed_pairs, pairs) -> float:
     return float(np.sum(plane.signed_distance_m(allpts) ** 2))
 
 
-def _choose_by_plane(spots, calibration, beam_of, status, open_groups, margin) -> float | None:
+def _choose_by_plane(spots, calibration, beam_of, status, blends, open_groups, margin) -> float | None:
     """Choose each open group's assignment by its agreement with the
     surface (module doc), jointly when the combinations are few, else
     group by group against everything fixed so far."""
-    fixed = [(j, int(b)) for j, b in enumerate(beam_of) if b >= 0]
+    fixed = [(j, int(b)) for j, b in enumerate(beam_of) if b >= 0 and j not in blends]
     combos = int(np.prod([len(h) for _, h in open_groups], dtype=float))
     groups = [[list(zip(idx, h)) for h in hyps] for idx, hyps in open_groups]
     choice = [0] * len(groups)
     costs_of: list[np.ndarray] = [np.zeros(0)] * len(groups)  # per group: the cost of each of its assignments
     if len(fixed) >= 2:  # each group against the identified spots
         for gi, g in enumerate(groups):
-            costs_of[gi] = np.array([_plane_cost(spots, calibration, fixed, [p for p in h if p[1] >= 0]) for h in g])
+            costs_of[gi] = np.array([_plane_cost(spots, calibration, fixed, [p for p in h if _ranged(p)]) for h in g])
             choice[gi] = int(np.argmin(costs_of[gi]))
     elif combos <= MAX_HYPOTHESES:
         scored = {}
         for pick in itertools.product(*[range(len(g)) for g in groups]):
-            pairs = [p for gi, k in enumerate(pick) for p in groups[gi][k] if p[1] >= 0]
+            pairs = [p for gi, k in enumerate(pick) for p in groups[gi][k] if _ranged(p)]
             scored[pick] = _plane_cost(spots, calibration, fixed, pairs)
         choice = list(min(scored, key=scored.get))
         for gi, g in enumerate(groups):  # each assignment of a group, the others as chosen
@@ -320,8 +348,8 @@ def _choose_by_plane(spots, calibration, beam_of, status, open_groups, margin) -
     else:
         for _ in range(3):  # coordinate descent
             for gi, g in enumerate(groups):
-                others = [p for gj, k in enumerate(choice) if gj != gi for p in groups[gj][k] if p[1] >= 0]
-                costs_of[gi] = np.array([_plane_cost(spots, calibration, fixed + others, [p for p in h if p[1] >= 0])
+                others = [p for gj, k in enumerate(choice) if gj != gi for p in groups[gj][k] if _ranged(p)]
+                costs_of[gi] = np.array([_plane_cost(spots, calibration, fixed + others, [p for p in h if _ranged(p)])
                                          for h in g])
                 choice[gi] = int(np.argmin(costs_of[gi]))
     for gi, g in enumerate(groups):
@@ -330,10 +358,9 @@ def _choose_by_plane(spots, calibration, beam_of, status, open_groups, margin) -
         # is sure when they all give it the same beam.
         near = [g[k] for k in range(len(g)) if np.isfinite(c[k]) and c[k] <= margin * max(c[choice[gi]], 1e-12)]
         for pos, (j, b) in enumerate(g[choice[gi]]):
-            beam_of[j] = b
             sure = np.isfinite(c[choice[gi]]) and all(h[pos][1] == b for h in near)
-            status[j] = "stray" if b < 0 else ("plane" if sure else "ambiguous")
-    pairs = [(j, int(b)) for j, b in enumerate(beam_of) if b >= 0]
+            _assign(j, b, "plane" if sure else "ambiguous", beam_of, status, blends)
+    pairs = [(j, int(b)) for j, b in enumerate(beam_of) if b >= 0 and j not in blends]
     try:
         return fit_plane(_points(spots, calibration, pairs)).rms_m
     except ValueError:

@@ -4,7 +4,8 @@
 Every beam of the calibration gets a row: its centroid (raw and
 undistorted pixels), the triangulated point (Eq. 11-12, camera frame [m])
 and whether it can be trusted. A beam whose spot is missing, cut by the
-image's border, or whose identification is ambiguous, has NaN for its point and ``trusted`` False:
+image's border, run together with a neighbour's, or whose identification
+is ambiguous, has NaN for its point and ``trusted`` False:
 no distance is ever reported for a spot that may belong to another beam.
 """
 
@@ -44,7 +45,7 @@ class Measurement:
         out = []
         if self.identification.missing_beams:
             out.append(f"no spot for beam(s) {', '.join(map(str, self.identification.missing_beams))}")
-        for what in ("ambiguous", "clipped"):
+        for what in ("ambiguous", "clipped", "blended"):
             beams = [str(b) for b, s in enumerate(self.status) if s == what]
             if beams:
                 out.append(f"beam(s) {', '.join(beams)} {what}: not ranged")
@@ -69,8 +70,12 @@ def measure(diff_dn: np.ndarray, camera: CameraModel, calibration: PixlCalibrati
     points = np.full((n, 3), np.nan)
     trusted = np.zeros(n, bool)
     status = ["missing"] * n
+    for j, pair in (ident.blends or {}).items():
+        for b in pair:
+            raw[b], und[b], status[b] = spots[j].centroid_px, spots[j].undistorted_px, "blended"
+    blended = set(ident.blends or {})
     for b in range(n):
-        js = np.flatnonzero(ident.beam_of_spot == b)
+        js = [j for j in np.flatnonzero(ident.beam_of_spot == b) if j not in blended]
         if not len(js):
             continue
         # Pieces whose beam is in doubt are left out; the beam is ranged
