@@ -50,6 +50,12 @@ def _calibration(path: Optional[Path]):
         _fail(str(exc))
 
 
+def _inputs(scene: Path, calibration: Optional[Path], out: Path, spp: Optional[int]):
+    """The scene, the calibration (or None), the checked output folder and
+    samples per pixel, each refused with one message before any work."""
+    return _load(scene), _calibration(calibration), _out(out), _spp(spp)
+
+
 def _spp(spp: Optional[int]) -> Optional[int]:
     from slsim.pipeline.render_job import is_power_of_4
 
@@ -165,10 +171,7 @@ def measure(scene: Path = SceneArg, target: str = TargetOpt, out: Path = OutOpt,
         _fail(f"--frames: at least 2 noise draws (got {frames})")
     if step_mm is not None and not step_mm > 0:
         _fail(f"--step-mm: must be > 0 (got {step_mm:g})")
-    cfg = _load(scene)
-    cal = _calibration(calibration)
-    out = _out(out)
-    spp = _spp(spp)
+    cfg, cal, out, spp = _inputs(scene, calibration, out, spp)
     window, wide_spp = ex.WIDE_WINDOWS.get(target, (None, None))
     with _bar(f"measure {target}") as progress:
         ranging = _ranging_errors(lambda: ex.Ranging(cfg, ex.TARGETS[target], cal, spp or wide_spp, speckle,
@@ -229,10 +232,7 @@ def thermal(scene: Path = SceneArg, out: Path = OutOpt, as_json: bool = JsonOpt,
 
     if frames < 2:
         _fail(f"--frames: at least 2 noise draws (got {frames})")
-    cfg = _load(scene)
-    cal = _calibration(calibration)
-    out = _out(out)
-    spp = _spp(spp)
+    cfg, cal, out, spp = _inputs(scene, calibration, out, spp)
     with _bar("thermal") as progress:
         result = _ranging_errors(lambda: thermal_test(cfg, cal, frames=frames, laser_spp=spp, seed=seed,
                                                       progress=progress))
@@ -264,10 +264,7 @@ def approach(scene: Path = SceneArg, out: Path = OutOpt, as_json: bool = JsonOpt
 
     if not hazard_mm > 0:
         _fail(f"--hazard-mm: must be > 0 (got {hazard_mm:g})")
-    cfg = _load(scene)
-    cal = _calibration(calibration)
-    out = _out(out)
-    spp = _spp(spp)
+    cfg, cal, out, spp = _inputs(scene, calibration, out, spp)
     with _bar("approach") as progress:
         result = _ranging_errors(lambda: approach_test(cfg, cal, hazard_m=hazard_mm * 1e-3, laser_spp=spp,
                                                        seed=seed, progress=progress))

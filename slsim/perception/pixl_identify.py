@@ -185,6 +185,10 @@ def _assignments(spot_members: list[set[int]], beams_sorted: list[int], boxes: l
 
     def walk(j: int, last: int, chosen: tuple[int, ...], prev: int):
         nonlocal best, best_key
+        # Prune: even two beams for every spot left cannot reach the best.
+        if (sum(1 if isinstance(c, int) and c >= 0 else 2 * (not isinstance(c, int)) for c in chosen)
+                + 2 * (len(spot_members) - j)) < best_key[0]:
+            return
         if j == len(spot_members):
             beams = [c for c in chosen if not isinstance(c, int)]
             key = (len({c for c in chosen if isinstance(c, int) and c >= 0}) + 2 * len(beams),

@@ -89,17 +89,21 @@ def detect_spots(diff_dn: np.ndarray, camera: CameraModel, threshold_sigma: floa
     keep = [k for k in range(1, n + 1) if sizes[k] >= min_pixels]
     var = sigma**2 + (0.0 if gain_dn_per_e is None else gain_dn_per_e * np.clip(d, 0, None))
     spots = []
+    boxes = ndimage.find_objects(grown)
     for k in keep:
-        mask = grown == k
-        ys, xs = np.nonzero(mask)
-        box = (int(ys.min()), int(ys.max()) + 1, int(xs.min()), int(xs.max()) + 1)
+        sl = boxes[k - 1]
+        y0, x0 = sl[0].start, sl[1].start
+        mask = grown[sl] == k
+        box = (y0, sl[0].stop, x0, sl[1].stop)
+        sub = d[sl]
         if method == "moments":
-            c = moment_centroid(d, mask)
+            c = moment_centroid(sub, mask)
         else:
-            c = gaussian_centroid(d, mask, var)
-        w = np.clip(d[mask], 0, None)
+            c = gaussian_centroid(sub, mask, var if np.ndim(var) == 0 else var[sl])
+        c = c + [x0, y0]
+        w = np.clip(sub[mask], 0, None)
         clipped = box[0] == 0 or box[2] == 0 or box[1] == d.shape[0] or box[3] == d.shape[1]
-        spots.append(Spot(c, camera.undistort(c[None])[0], float(w.sum()), float(d[mask].max()),
+        spots.append(Spot(c, camera.undistort(c[None])[0], float(w.sum()), float(sub[mask].max()),
                           int(mask.sum()), box, clipped))
     spots.sort(key=lambda s: -s.signal_dn)
     return spots

@@ -329,6 +329,8 @@ def basalt_summary(scan: Scan) -> dict:
                      "edge_step_mm": float(np.nanmedian(h[outside])) * 1e3 if np.isfinite(h[outside]).any()
                      else float("nan"),
                      "plane_rms_um": plane.rms_m * 1e6, "profile_mm": (h * 1e3).tolist(),
+                     # where each profile point lies across the sample (home camera x) [mm]
+                     "profile_x_mm": (pts[:, scan.centre, 0] * 1e3).tolist(),
                      "outside_positions": int(np.isfinite(h[outside]).sum())}
     m, g = out["measured"], out["geometry"]
     out["dimple_error_mm"] = m["dimple_depth_mm"] - g["dimple_depth_mm"]

@@ -100,8 +100,8 @@ def plot_scan(scan, kind: str, summary: dict, path: Path) -> None:
     if kind == "basalt":
         fig, ax = _figure(1, size=(7.5, 3.4))
         for name, style in (("geometry", "k-"), ("measured", "o")):
-            ax[0].plot(x, summary[name]["profile_mm"], style, ms=3, lw=0.8, label=name)
-        ax[0].set_xlabel("spot position across the sample [mm]")
+            ax[0].plot(summary[name]["profile_x_mm"], summary[name]["profile_mm"], style, ms=3, lw=0.8, label=name)
+        ax[0].set_xlabel("spot position across the sample (camera x) [mm]")
         ax[0].set_ylabel("height over the abraded plane [mm]")
         m = summary["measured"]
         ax[0].set_title(f"Fig. 21: dimple {m['dimple_depth_mm']:.2f} mm, edge {m['edge_step_mm']:.2f} mm "
