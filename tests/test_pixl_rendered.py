@@ -112,3 +112,23 @@ def test_cli_budget_prints_table_2_beside_slsim():
     assert data["table_2_total_mm"] == 0.7
     assert {row["standoff_mm"] for row in data["standoffs"]} == {20.0, 30.0, 40.0}
     assert all(math.isfinite(row["total"]["three_sigma_mm"]) for row in data["standoffs"])
+
+
+@pytest.mark.slow
+def test_basalt_scan_recovers_the_dimple_and_the_abrasion_edge():
+    """Fig. 21 on a sparse scan (rock outside the disc, the flat disc, the
+    dimple's deepest part): the dimple's depth and the edge's step within
+    0.3 mm of the modelled sample (2.4 mm, and 2 mm plus the rock's
+    roughness: the ray-cast geometry under the spot) and of the paper."""
+    import numpy as np
+
+    from slsim.pipeline.pixl_experiments import WIDE_WINDOWS, basalt_summary, lateral_scan
+
+    window, spp = WIDE_WINDOWS["basalt"]
+    ranging = Ranging(load("pixl_dense"), TARGETS["basalt"], laser_spp=spp, window_px=window)
+    offsets = np.array([-20, -19.5, -19, -18.5, -3, -2, -1, 0, 1, 7.0, 7.5, 8.0]) * 1e-3
+    s = basalt_summary(lateral_scan(ranging, offsets))
+    m, g = s["measured"], s["geometry"]
+    assert abs(m["dimple_depth_mm"] - g["dimple_depth_mm"]) < 0.3 and abs(m["dimple_depth_mm"] - 2.4) < 0.3
+    assert abs(m["edge_step_mm"] - g["edge_step_mm"]) < 0.3 and abs(m["edge_step_mm"] - 2.0) < 0.3
+    assert m["plane_rms_um"] < 100

@@ -105,8 +105,10 @@ def calibrate(scene: Path = SceneArg, out: Path = OutOpt, as_json: bool = JsonOp
               gamma_deg: float = typer.Option(0.5, "--gamma-deg", help="Stage axis to boresight [deg]."),
               stage_error_um: float = typer.Option(5.0, "--stage-error-um", help="Stage on-axis error, 1 sigma [um]."),
               spp: Optional[int] = SppOpt, seed: int = SeedOpt) -> None:
-    """Render a calibration sweep against a flat target, fit every beam's
-    Eq. 16 line by Levenberg-Marquardt and Nelder-Mead, and write
+    """Render a calibration sweep and fit every beam (seed 001 Sec VI).
+
+    The stage steps the instrument away from a flat target; each beam's
+    Eq. 16 line is fitted by Levenberg-Marquardt and Nelder-Mead. Writes
     OUT/calibration.json, OUT/report.json, OUT/calibration.png (Fig. 17-18)
     and OUT/location_maps.png."""
     from slsim.pipeline.pixl_calibrate import StageSweep, run_calibration
@@ -224,9 +226,11 @@ def thermal(scene: Path = SceneArg, out: Path = OutOpt, as_json: bool = JsonOpt,
             calibration: Optional[Path] = CalibrationOpt,
             frames: int = typer.Option(5, "--frames", help="Noise draws per stand-off."),
             spp: Optional[int] = SppOpt, seed: int = SeedOpt) -> None:
-    """Calibrated at rig.calibration_temperature_c, used at
-    rig.operating_temperature_c (the structure shrunk by its CTE): distance
-    bias per stand-off against Table 1 (seed 001 Sec I, Fig. 3)."""
+    """Distance bias of a warm calibration used cold, against Table 1.
+
+    Calibrated at rig.calibration_temperature_c, used at
+    rig.operating_temperature_c with the structure shrunk by its CTE
+    (seed 001 Sec I, Fig. 3)."""
     from slsim.pipeline.pixl_experiments import thermal_test
     from slsim.pipeline.pixl_plots import plot_thermal
 
@@ -257,8 +261,10 @@ def approach(scene: Path = SceneArg, out: Path = OutOpt, as_json: bool = JsonOpt
              hazard_mm: float = typer.Option(1.0, "--hazard-mm", help="Height above the fitted plane that is a "
                                              "hazard [mm]."),
              spp: Optional[int] = SppOpt, seed: int = SeedOpt) -> None:
-    """Approach a sample with a pebble (seed 001's sparse grid): flag spots
-    nearer than the plane fit predicts, stand-off by stand-off."""
+    """Approach a sample with a pebble and flag hazard spots.
+
+    A hazard is a spot nearer than the plane fitted through the spots
+    predicts (seed 001's sparse grid), stand-off by stand-off."""
     from slsim.pipeline.pixl_experiments import approach_test
     from slsim.pipeline.pixl_plots import plot_approach
 
