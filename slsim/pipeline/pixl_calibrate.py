@@ -122,7 +122,7 @@ class CalibrationRun:
                 "location_maps": self.maps.report(), "beams": beams, "flags": self.flags}
 
 
-def _spot_radius_px(diff_dn: np.ndarray, spots) -> float:
+def spot_radius_px(diff_dn: np.ndarray, spots) -> float:
     """Median half-maximum radius of the spots: sqrt(pixels above half the peak / pi)."""
     radii = []
     for s in spots:
@@ -156,7 +156,7 @@ def run_calibration(scene: Scene, sweep: StageSweep = StageSweep(), laser_spp: i
     # The design geometry's maps, with the spots' size from the middle of the range.
     mid = n // 2
     probe = bench.frame(pose(mid), seed=int(seeds[mid]))
-    radius = _spot_radius_px(probe.difference_dn, detect_spots(probe.difference_dn, camera))
+    radius = spot_radius_px(probe.difference_dn, detect_spots(probe.difference_dn, camera))
     margin = 0.1 * (hi - lo)
     design = design_calibration(bench.scene, camera, (z_start - margin, z_start + (hi - lo) + margin), radius)
     maps = location_maps(design, camera)

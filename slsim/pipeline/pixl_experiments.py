@@ -102,10 +102,10 @@ class Ranging:
 
 def _probe_radius_px(bench: PixlBench) -> float:
     from slsim.perception.pixl_spots import detect_spots
-    from slsim.pipeline.pixl_calibrate import _spot_radius_px
+    from slsim.pipeline.pixl_calibrate import spot_radius_px
 
     frame = bench.frame(bench.pose(), seed=1)
-    return _spot_radius_px(frame.difference_dn, detect_spots(frame.difference_dn, bench.camera))
+    return spot_radius_px(frame.difference_dn, detect_spots(frame.difference_dn, bench.camera))
 
 
 # --------------------------------------------------------------------------- centroid accuracy
@@ -410,8 +410,8 @@ def approach_test(scene: Scene, calibration: PixlCalibration | None = None, stan
         depth = s + TIP_OFFSET_M - scene.rig.slant_range_m
         frame = bench.frame(bench.pose(depth), seed=int(fs))
         m = ranging.measure(frame)
-        truth_h = frame.truth.hit_m[:, 2] - 0.0  # the bench's sample plane is z = 0 in the rover frame
-        truth_h = np.where(frame.truth.visible, truth_h, np.nan)
+        # Heights above the sample's plane: the bench's target lies in z = 0 of the rover frame.
+        truth_h = np.where(frame.truth.visible, frame.truth.hit_m[:, 2], np.nan)
         flagged = np.zeros(len(m.trusted), bool)
         if m.trusted.sum() >= 3:
             plane = _robust_plane(m.points_m[m.trusted])
