@@ -139,3 +139,13 @@ def intersect_plane(origin: np.ndarray, directions: np.ndarray, plane_point: np.
         t = ((plane_point - origin) @ plane_normal) / denom
     t = np.where((denom < 0) & (t > 0), t, np.nan)
     return origin + t[:, None] * directions
+
+
+def lit_projector(scene) -> Projector:
+    """The one enabled projector of a PIXL scene (ValueError otherwise:
+    [SEED001]'s grids are never on together)."""
+    on = [p for p in scene.projectors if p.enabled]
+    if len(on) != 1:
+        raise ValueError(f"{scene.name}: a PIXL bench needs exactly one enabled projector "
+                         f"(the grids are never on together); enabled: {[p.name for p in on] or 'none'}")
+    return on[0]

@@ -29,21 +29,28 @@ def dense():
     return scene, camera, cal, location_maps(cal, camera)
 
 
-def _spots_on_plane(camera, cal, normal, depth_m=0.053, drop=(), rng=None):
+def _spots_on_plane(camera, cal, normal, depth_m=0.053, drop=(), rng=None, scene=None, in_image=False):
     """Exact spots of every beam on the plane n . x = n . (0, 0, depth):
-    each beam's line (from the rig's geometry, written out here) meets it."""
+    each beam leaves the projector (baseline b along camera x) in its
+    grating direction (slsim.rig, not the calibration under test), and
+    its hit is imaged by the pinhole f_x, f_y, c and the lens distortion."""
+    from slsim.rig import beam_directions_projector, lit_projector
+
+    scene = scene or load("pixl_dense")
     n = np.asarray(normal, float) / np.linalg.norm(normal)
+    o = np.array([scene.rig.baseline_m, 0.0, 0.0])
     spots = []
-    for k, b in enumerate(cal.beams):
+    for k, v in enumerate(beam_directions_projector(lit_projector(scene))):
         if k in drop:
             continue
-        o = np.array([b.baseline_x_m, b.baseline_y_m, 0.0])
-        v = np.array([-math.tan(b.beta_x_rad), -math.tan(b.beta_y_rad), 1.0])
         t = (n @ np.array([0, 0, depth_m]) - n @ o) / (n @ v)
         p = o + t * v
-        uv = np.array([cal.principal_point_px[0] + cal.focal_px[0] * p[0] / p[2],
-                       cal.principal_point_px[1] + cal.focal_px[1] * p[1] / p[2]])
+        uv = np.array([camera.principal_point_px[0] + camera.fx_px * p[0] / p[2],
+                       camera.principal_point_px[1] + camera.fy_px * p[1] / p[2]])
         raw = camera.distort(uv[None])[0]
+        r = cal.spot_radius_px
+        if in_image and not (r <= raw[0] <= camera.width_px - r and r <= raw[1] <= camera.height_px - r):
+            continue
         spots.append((k, Spot(raw, uv, 1e4, 200.0, 300, (0, 1, 0, 1)), p))
     if rng is not None:
         rng.shuffle(spots)
@@ -76,6 +83,29 @@ def test_identification_untangles_shuffled_spots_with_one_missing(dense, tilt_de
     # and the triangulation returns the plane's points (Eq. 11-12 on exact rays)
     for (k, s, p) in truth:
         assert np.allclose(cal.triangulate(k, s.undistorted_px)[0], p, atol=1e-9)
+
+
+@pytest.mark.parametrize("depth_m", [0.053, 0.080])
+def test_sparse_grid_with_columns_off_the_image(depth_m):
+    """The sparse grid (5 x 7) on a plane facing the camera: at 53 mm two
+    of each row's seven spots fall off the image, so order alone allows 21
+    assignments per row and a whole-frame shift fits a plane as well as
+    the truth. The empty places decide: a shifted frame leaves beams
+    without a spot where the plane puts them inside the image. Every spot
+    trusted is its own beam's, and most are trusted."""
+    from slsim.pipeline.pixl import design_calibration
+
+    scene = load("pixl_sparse")
+    camera = CameraModel.from_scene(scene)
+    cal = design_calibration(scene, camera, (0.043, 0.123), 7.0)
+    maps = location_maps(cal, camera)
+    truth = _spots_on_plane(camera, cal, (0, 0, -1), depth_m=depth_m, rng=np.random.default_rng(2), scene=scene,
+                            in_image=True)
+    assert len(truth) < 35
+    ident = identify([s for _, s, _ in truth], maps, cal)
+    for (k, _, _), b, ok in zip(truth, ident.beam_of_spot, ident.trusted):
+        assert not ok or b == k
+    assert ident.trusted.sum() >= 0.8 * len(truth)
 
 
 def test_a_lone_row_missing_a_spot_is_flagged_not_guessed(dense):

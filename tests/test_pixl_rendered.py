@@ -90,8 +90,20 @@ def test_cli_refuses_bad_calibration_files_and_options(tmp_path):
     scene = str(ROOT / "scenes" / "pixl_dense.yaml")
     bad = tmp_path / "cal.json"
     bad.write_text(json.dumps({"format": "slsim.pixl_calibration/1", "projector": "dense", "beams": []}))
+    from slsim.perception.pixl_instrument import PixlCalibration
+    from slsim.physics.optics import CameraModel
+
+    dense = load("pixl_dense")
+    three = design_calibration(dense, CameraModel.from_scene(dense), (0.043, 0.063), 9.0).to_dict()
+    three["beams"] = three["beams"][:3]
+    short = tmp_path / "three.json"
+    short.write_text(json.dumps(three))
+    assert len(PixlCalibration.load(short).beams) == 3
     cases = [
         (["pixl", "measure", scene, "--target", "basalt", "-o", "out", "--calibration", str(bad)], "cal.json: beams"),
+        (["pixl", "measure", scene, "--target", "plane", "-o", "out", "--calibration", str(short)], "3 beams"),
+        (["pixl", "thermal", scene, "-o", "out", "--calibration", str(tmp_path)], "cannot be read"),
+        (["pixl", "measure", scene, "--target", "plane", "-o", "out", "--seed", "-1"], "--seed"),
         (["pixl", "measure", scene, "--target", "rock", "-o", "out"], "--target"),
         (["pixl", "calibrate", scene, "-o", "out", "--step-mm", "0"], "--step-mm"),
         (["pixl", "calibrate", scene, "-o", "out", "--range-mm", "20"], "--range-mm"),

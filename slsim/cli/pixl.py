@@ -50,10 +50,25 @@ def _calibration(path: Optional[Path]):
         _fail(str(exc))
 
 
-def _inputs(scene: Path, calibration: Optional[Path], out: Path, spp: Optional[int]):
+def _inputs(scene: Path, calibration: Optional[Path], out: Path, spp: Optional[int], seed: int):
     """The scene, the calibration (or None), the checked output folder and
     samples per pixel, each refused with one message before any work."""
-    return _load(scene), _calibration(calibration), _out(out), _spp(spp)
+    from slsim.physics.optics import CameraModel
+    from slsim.pipeline.pixl import check_calibration
+    from slsim.rig import lit_projector
+
+    _seed(seed)
+    cfg = _load(scene)
+    _ranging_errors(lambda: lit_projector(cfg))
+    cal = _calibration(calibration)
+    if cal is not None:
+        _ranging_errors(lambda: check_calibration(cal, cfg, CameraModel.from_scene(cfg)))
+    return cfg, cal, _out(out), _spp(spp)
+
+
+def _seed(seed: int) -> None:
+    if not 0 <= seed < 2**32:
+        _fail(f"--seed: must be in [0, 2^32) (got {seed})")
 
 
 def _spp(spp: Optional[int]) -> Optional[int]:
@@ -113,13 +128,16 @@ def calibrate(scene: Path = SceneArg, out: Path = OutOpt, as_json: bool = JsonOp
     and OUT/location_maps.png."""
     from slsim.pipeline.pixl_calibrate import StageSweep, run_calibration
     from slsim.pipeline.pixl_plots import plot_calibration, plot_location_maps
+    from slsim.rig import lit_projector
 
     if range_mm is not None and len(range_mm) != 2:
         _fail(f"--range-mm: give it twice, near then far (got {len(range_mm)} value(s))")
     sweep = StageSweep(step_mm * 1e-3, None if range_mm is None else (range_mm[0] * 1e-3, range_mm[1] * 1e-3),
                        gamma_deg, stage_error_um * 1e-6, seed)
+    _seed(seed)
     cfg = _load(scene)
-    _ranging_errors(sweep.check)
+    projector = _ranging_errors(lambda: lit_projector(cfg))
+    _ranging_errors(lambda: sweep.check(projector.name))
     out = _out(out)
     spp = _spp(spp)
     with _bar("calibration sweep") as progress:
@@ -139,8 +157,12 @@ def calibrate(scene: Path = SceneArg, out: Path = OutOpt, as_json: bool = JsonOp
     typer.echo(f"  distance residual  {lm['distance_residual_um']:.2f} um   (paper 15.85 um, 1 sigma)")
     typer.echo(f"  Levenberg-Marquardt {lm['seconds'] * 1e3:.0f} ms, Nelder-Mead {nm['seconds'] * 1e3:.0f} ms "
                f"(ratio {report['solvers']['time_ratio_lm_over_nm']:.3f})")
-    typer.echo(f"  Jacobian rank {report['rank']} of {report['parameters']}: gamma is unobservable on a uniform "
-               f"plane (held at 0)")
+    if report["rank"] < report["parameters"]:
+        typer.echo(f"  Jacobian rank {report['rank']} of {report['parameters']}: unobservable "
+                   + ", ".join(f"{k} {v:+.2f}" for k, v in report["unobservable"][0].items() if abs(v) > 0.01)
+                   + " (gamma held at 0)")
+    else:
+        typer.echo(f"  Jacobian rank {report['rank']} of {report['parameters']}: every parameter observable")
     typer.echo(f"  location maps: {report['location_maps']['overlapping_pairs']} overlapping pairs")
     typer.echo(f"wrote {out}")
 
@@ -173,7 +195,7 @@ def measure(scene: Path = SceneArg, target: str = TargetOpt, out: Path = OutOpt,
         _fail(f"--frames: at least 2 noise draws (got {frames})")
     if step_mm is not None and not step_mm > 0:
         _fail(f"--step-mm: must be > 0 (got {step_mm:g})")
-    cfg, cal, out, spp = _inputs(scene, calibration, out, spp)
+    cfg, cal, out, spp = _inputs(scene, calibration, out, spp, seed)
     window, wide_spp = ex.WIDE_WINDOWS.get(target, (None, None))
     with _bar(f"measure {target}") as progress:
         ranging = _ranging_errors(lambda: ex.Ranging(cfg, ex.TARGETS[target], cal, spp or wide_spp, speckle,
@@ -187,7 +209,8 @@ def measure(scene: Path = SceneArg, target: str = TargetOpt, out: Path = OutOpt,
             step = step if step_mm is None else step_mm * 1e-3
             offsets = np.arange(lo, hi + step / 2, step)
             scan = ex.lateral_scan(ranging, offsets, seed, progress)
-            summary = {"edge": ex.edge_summary, "step": ex.step_summary, "basalt": ex.basalt_summary}[target](scan)
+            summary = _ranging_errors(lambda: {"edge": ex.edge_summary, "step": ex.step_summary,
+                                               "basalt": ex.basalt_summary}[target](scan))
             report = {"target": target, "centroid": centroid, "speckle": speckle, "positions": len(offsets),
                       "offsets_mm": (offsets * 1e3).tolist(), **summary, "flags": scan.flags}
             plots = [(f"{target}.png", lambda p: plot_scan(scan, target, summary, p))]
@@ -236,7 +259,7 @@ def thermal(scene: Path = SceneArg, out: Path = OutOpt, as_json: bool = JsonOpt,
 
     if frames < 2:
         _fail(f"--frames: at least 2 noise draws (got {frames})")
-    cfg, cal, out, spp = _inputs(scene, calibration, out, spp)
+    cfg, cal, out, spp = _inputs(scene, calibration, out, spp, seed)
     with _bar("thermal") as progress:
         result = _ranging_errors(lambda: thermal_test(cfg, cal, frames=frames, laser_spp=spp, seed=seed,
                                                       progress=progress))
@@ -270,7 +293,7 @@ def approach(scene: Path = SceneArg, out: Path = OutOpt, as_json: bool = JsonOpt
 
     if not hazard_mm > 0:
         _fail(f"--hazard-mm: must be > 0 (got {hazard_mm:g})")
-    cfg, cal, out, spp = _inputs(scene, calibration, out, spp)
+    cfg, cal, out, spp = _inputs(scene, calibration, out, spp, seed)
     with _bar("approach") as progress:
         result = _ranging_errors(lambda: approach_test(cfg, cal, hazard_m=hazard_mm * 1e-3, laser_spp=spp,
                                                        seed=seed, progress=progress))
@@ -281,7 +304,8 @@ def approach(scene: Path = SceneArg, out: Path = OutOpt, as_json: bool = JsonOpt
     for r in result["standoffs"]:
         typer.echo(f"  {r['standoff_mm']:5.1f} mm: {r['spots_ranged']} spots ranged, hazard spots "
                    f"{r['hazard_spots']} (on the pebble: {r['true_hazard_spots']})")
-    typer.echo(f"missed {result['missed_total']}, false alarms {result['false_alarms_total']}; wrote {out}")
+    typer.echo(f"missed {result['missed_total']} (and {result['unranged_true_hazards_total']} spots on the pebble "
+               f"not ranged), false alarms {result['false_alarms_total']}; wrote {out}")
 
 
 @pixl_app.command()
@@ -300,10 +324,15 @@ def budget(scene: Path = typer.Argument(Path("scenes/pixl_dense.yaml"), metavar=
     from slsim.design.pixl_budget import BudgetInputs, run_budget
     from slsim.pipeline.pixl_plots import plot_budget
 
+    _seed(seed)
+    for name, value in (("--centroid-px", centroid_px), ("--calibration-um", calibration_um)):
+        if not value >= 0:
+            _fail(f"{name}: must be >= 0 (got {value:g})")
+    if samples < 100:
+        _fail(f"--samples: at least 100 draws (got {samples})")
     inputs = BudgetInputs(centroid_sigma_px=centroid_px, calibration_sigma_m=calibration_um * 1e-6,
                           samples=samples, seed=seed)
     cfg = _load(scene)
-    _ranging_errors(inputs.check)
     if out is not None:
         out = _out(out)
     result = _ranging_errors(lambda: run_budget(cfg, inputs))

@@ -40,7 +40,8 @@ import numpy as np
 from slsim.config.models import Projector, Scene
 from slsim.physics.triangulation import closest_point_on_laser
 from slsim.perception.pixl_instrument import TIP_OFFSET_M
-from slsim.rig import beam_directions_projector
+from slsim.design.thermal import length_at_temperature_m
+from slsim.rig import beam_directions_projector, lit_projector
 from slsim.rig import grating_orders as projector_orders
 
 #: [SEED001] Table 2 [m], 3 sigma.
@@ -112,9 +113,7 @@ def run_budget(scene: Scene, inputs: BudgetInputs = BudgetInputs()) -> dict:
     from slsim.physics.optics import CameraModel
 
     inputs.check()
-    projector = next((p for p in scene.projectors if p.enabled), None)
-    if projector is None:
-        raise ValueError(f"{scene.name}: no enabled projector to budget")
+    projector = lit_projector(scene)
     rig, cam = scene.rig, CameraModel.from_scene(scene)
     focal = (cam.fx_px, cam.fy_px)
     n = inputs.samples
@@ -147,7 +146,8 @@ def run_budget(scene: Scene, inputs: BudgetInputs = BudgetInputs()) -> dict:
         def err(baseline=base, direction=still, centroid=zero, extra=0.0):
             return _depth_error_m(z, baseline, direction, centroid, focal, b0, d0) + extra
 
-        baseline_hot = b0 * (1 + rig.structure_cte_per_k * (draws["temperature_c"] - rig.calibration_temperature_c))
+        baseline_hot = length_at_temperature_m(b0, rig.structure_cte_per_k, rig.calibration_temperature_c,
+                                               draws["temperature_c"])
         terms = {"thermal": err(baseline=baseline_hot), "wavelength": err(direction=directions),
                  "calibration": err(extra=draws["calibration_m"]), "centroiding": err(centroid=draws["centroid_px"]),
                  "gravity": err(direction=_turn_in_baseline_plane(still, gravity_rad))}

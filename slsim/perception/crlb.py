@@ -65,13 +65,14 @@ def quantised_information(mean_dn: np.ndarray, sigma_dn: np.ndarray) -> np.ndarr
 
 def position_crlb_px(mean_image: Callable[[float, float], np.ndarray], centre_px: tuple[float, float],
                      background_e=0.0, read_noise_e: float = 0.0, step_px: float = 1e-3,
-                     gain_dn_per_e: float | None = None) -> np.ndarray:
+                     gain_dn_per_e: float | None = None, offset_dn: float = 0.0) -> np.ndarray:
     """(sigma_x, sigma_y) [px]: the Cramér-Rao bound of the spot whose mean
     image (electrons per pixel, background excluded) ``mean_image(x0, y0)``
     returns, at ``centre_px``, with ``background_e`` (a number or an image)
     and ``read_noise_e`` (module doc). Derivatives by central differences
     of ``step_px``. Given the system gain K [DN/e-], the pixels are read
-    as whole ADC codes (:func:`quantised_information`, offset 0)."""
+    as whole ADC codes (:func:`quantised_information`) above the black
+    level ``offset_dn``."""
     x0, y0 = centre_px
     mu = mean_image(x0, y0)
     dx = (mean_image(x0 + step_px, y0) - mean_image(x0 - step_px, y0)) / (2 * step_px)
@@ -81,6 +82,6 @@ def position_crlb_px(mean_image: Callable[[float, float], np.ndarray], centre_px
         w = 1.0 / np.maximum(var, 1e-300)
     else:
         k = gain_dn_per_e
-        w = k**2 * quantised_information(k * (mu + np.asarray(background_e, float)), k * np.sqrt(var))
+        w = k**2 * quantised_information(k * (mu + np.asarray(background_e, float)) + offset_dn, k * np.sqrt(var))
     fisher = np.array([[np.sum(dx * dx * w), np.sum(dx * dy * w)], [np.sum(dx * dy * w), np.sum(dy * dy * w)]])
     return np.sqrt(np.diag(np.linalg.inv(fisher)))

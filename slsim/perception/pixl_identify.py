@@ -24,10 +24,10 @@ constraints:
    that give the most beams a spot, with the fewest spots left out, are
    kept.
 2. *Surface.* Of several assignments, the one whose triangulated points
-   agree best with the depths of their nearest already-identified
-   neighbours in the image (another row's spots; with none, one plane
-   through the frame) is chosen; a choice with too little margin is
-   flagged ``ambiguous``, never silently trusted.
+   lie nearest the planes of their neighbours in the image, and that leaves
+   no beam without a spot where the surface puts it inside the image, is
+   chosen; a choice with too little margin is flagged ``ambiguous``,
+   never silently trusted.
 """
 
 from __future__ import annotations
@@ -142,13 +142,12 @@ def location_maps(calibration: PixlCalibration, camera: CameraModel, dilate_px: 
 @dataclass(frozen=True)
 class Identification:
     """Beam of each spot (-1: none; a blended spot's first beam), each
-    spot's status (:data:`STATUSES`), the beams no spot was given to, the
-    plane the choice used (or None) and the blended spots' beam pairs."""
+    spot's status (:data:`STATUSES`), the beams no spot was given to and
+    the blended spots' beam pairs."""
 
     beam_of_spot: np.ndarray
     status: tuple[str, ...]
     missing_beams: tuple[int, ...]
-    plane_rms_m: float | None
     blends: dict = None
 
     @property
@@ -244,7 +243,6 @@ def identify(spots: list[Spot], maps: LocationMaps, calibration: PixlCalibration
                 _assign(j, b, ("unique" if len(group) == 1 else "ordered"), beam_of, status, blends)
         else:
             open_groups.append((idx, hyps))
-    plane_rms = None
     rows_seen = sum(1 for group in maps.groups() if any(b in group for b in beam_of[beam_of >= 0])) + len(open_groups)
     if open_groups and rows_seen < 2:
         # One epipolar line alone: every assignment's points lie in its
@@ -253,10 +251,10 @@ def identify(spots: list[Spot], maps: LocationMaps, calibration: PixlCalibration
             for j, b in zip(idx, hyps[0]):
                 _assign(j, b, "ambiguous", beam_of, status, blends)
     elif open_groups:
-        plane_rms = _choose_by_plane(spots, calibration, beam_of, status, blends, open_groups, margin)
+        _choose_by_plane(spots, calibration, beam_of, status, blends, open_groups, margin, maps.maps.shape[1:])
     found = set(beam_of[beam_of >= 0].tolist()) | {b for pair in blends.values() for b in pair}
     missing = tuple(b for b in range(len(calibration.beams)) if b not in found)
-    return Identification(beam_of, tuple(status), missing, plane_rms, blends)
+    return Identification(beam_of, tuple(status), missing, blends)
 
 
 def _assign(j: int, b, label: str, beam_of, status, blends) -> None:
@@ -272,100 +270,145 @@ def _ranged(pair) -> bool:
     return isinstance(pair[1], (int, np.integer)) and pair[1] >= 0
 
 
-def merged_centroids(spots: list[Spot], members: list[int]) -> np.ndarray:
+def merged_centroids(spots: list[Spot], members: list[int], undistorted: bool = False) -> np.ndarray:
     """The centroid [px] of several pieces of one spot: their signal-weighted
-    mean, which is Eq. 9-10 over their union."""
+    mean, which is Eq. 9-10 over their union (of the raw centroids, or of
+    the undistorted ones: the distortion is linear over a spot)."""
     w = np.array([spots[j].signal_dn for j in members])
-    c = np.array([spots[j].centroid_px for j in members])
+    c = np.array([spots[j].undistorted_px if undistorted else spots[j].centroid_px for j in members])
     return (w[:, None] * c).sum(axis=0) / max(w.sum(), 1e-300)
 
 
-def _points(spots, calibration, pairs) -> np.ndarray:
-    """Triangulated points (M, 3) of (spot, beam) pairs; pieces sharing a
-    beam are averaged into one point."""
-    by_beam: dict[int, list[int]] = {}
-    for j, b in pairs:
-        by_beam.setdefault(b, []).append(j)
-    pts = [calibration.triangulate(b, spots[js[0]].undistorted_px if len(js) == 1 else
-                                   _undistorted_merge(spots, js))[0] for b, js in by_beam.items()]
-    return np.array(pts).reshape(-1, 3)
+#: A point's distance from its neighbours' plane counts up to this much
+#: (neighbours across an edge say little about it).
+DEPTH_CAP_M = 5.0e-3
 
 
-def _undistorted_merge(spots, js) -> np.ndarray:
-    w = np.array([spots[j].signal_dn for j in js])
-    u = np.array([spots[j].undistorted_px for j in js])
-    return (w[:, None] * u).sum(axis=0) / max(w.sum(), 1e-300)
+#: Each point is checked against the plane of this many nearest others.
+NEIGHBOURS = 4
 
 
-def _plane_cost(spots, calibration, fixed_pairs, pairs) -> float:
-    """How far ``pairs``' points are from the surface the others define:
-    with identified neighbours, the squared depth differences to the two
-    nearest of them in the image (capped at 5 mm); else the squared
-    distances of all points from one fitted plane."""
-    pts = _points(spots, calibration, pairs)
-    if len(fixed_pairs) >= 2 and len(pairs):
-        fixed = _points(spots, calibration, fixed_pairs)
-        where = np.array([spots[j].centroid_px for j, _ in fixed_pairs])
-        beams = [b for _, b in fixed_pairs]
-        # One image position per fixed beam, in the order _points returns them.
-        pos = np.array([where[[i for i, bb in enumerate(beams) if bb == b]].mean(axis=0)
-                        for b in dict.fromkeys(beams)])
-        mine = {}
+class _Surface:
+    """Scores a whole frame's assignment (spots to beams) by how well it
+    explains the frame: each beam's point against the plane through its
+    :data:`NEIGHBOURS` nearest other ranged beams in the image (squared
+    distance, capped at :data:`DEPTH_CAP_M`; a tilted surface costs
+    nothing),
+    plus a capped penalty for each beam left without a spot although the
+    surface through the ranged points puts its spot inside the image (a
+    consistently shifted row explains its spots as well as the true one,
+    but not its empty places). Points are triangulated once per (spot,
+    beam) pair."""
+
+    def __init__(self, spots, calibration: PixlCalibration, image_shape: tuple[int, int]):
+        self.spots, self.calibration = spots, calibration
+        self.h, self.w = image_shape
+        self.cache: dict[tuple, np.ndarray] = {}
+
+    def point(self, beam: int, js: tuple[int, ...]) -> np.ndarray:
+        key = (beam, js)
+        if key not in self.cache:
+            uv = (self.spots[js[0]].undistorted_px if len(js) == 1 else
+                  merged_centroids(self.spots, list(js), undistorted=True))
+            self.cache[key] = self.calibration.triangulate(beam, uv)[0]
+        return self.cache[key]
+
+    def cost(self, pairs: list, beams_of_interest: list[int]) -> tuple[float, float]:
+        """(depth disagreement, penalty) [m^2] of the ranged ``pairs`` (spot,
+        beam), the penalty counted for ``beams_of_interest`` without a spot."""
+        by_beam: dict[int, list[int]] = {}
         for j, b in pairs:
-            mine.setdefault(b, []).append(spots[j].centroid_px)
-        cost = 0.0
-        for p, cs in zip(pts, mine.values()):
-            d = np.hypot(*(pos - np.mean(cs, axis=0)).T)
-            near = np.argsort(d)[:2]
-            cost += float(np.sum(np.minimum((fixed[near, 2] - p[2]) ** 2, 5e-3**2)))
-        return cost
-    allpts = _points(spots, calibration, fixed_pairs + pairs)
-    try:
-        plane = fit_plane(allpts)
-    except ValueError:
-        return float("inf")
-    return float(np.sum(plane.signed_distance_m(allpts) ** 2))
+            by_beam.setdefault(int(b), []).append(j)
+        if len(by_beam) < 3:
+            return float("inf"), 0.0
+        beams = list(by_beam)
+        pts = np.array([self.point(b, tuple(js)) for b, js in by_beam.items()])
+        pos = np.array([np.mean([self.spots[j].centroid_px for j in js], axis=0) for js in by_beam.values()])
+        d = np.hypot(pos[:, None, 0] - pos[None, :, 0], pos[:, None, 1] - pos[None, :, 1])
+        np.fill_diagonal(d, np.inf)
+        near = np.argsort(d, axis=1)[:, :NEIGHBOURS]
+        # Each point against the plane of its nearest neighbours (one batched
+        # SVD); neighbours in a line give their mean depth instead.
+        others = pts[near]
+        centre = others.mean(axis=1)
+        sv, vt = np.linalg.svd(others - centre[:, None], full_matrices=False)[1:]
+        r = np.einsum("ij,ij->i", pts - centre, vt[:, 2])
+        flat = sv[:, 1] <= 1e-9 * np.maximum(sv[:, 0], 1e-300)
+        r = np.where(flat, pts[:, 2] - centre[:, 2], r)
+        cost = float(np.sum(np.minimum(r * r, DEPTH_CAP_M**2)))
+        penalty = 0.0
+        try:
+            plane = fit_plane(pts)
+        except ValueError:
+            return cost, penalty
+        for b in beams_of_interest:
+            if b in by_beam:
+                continue
+            line = self.calibration.beams[b]
+            t = (plane.centroid_m - line.origin_m) @ plane.normal / (line.direction @ plane.normal)
+            z = (line.origin_m + t * line.direction)[2]
+            if not z > 0:
+                continue
+            u, v = self.calibration.project(b, z)[0]
+            r = self.calibration.spot_radius_px
+            if r <= u <= self.w - r and r <= v <= self.h - r:
+                penalty += DEPTH_CAP_M**2
+        return cost, penalty
 
 
-def _choose_by_plane(spots, calibration, beam_of, status, blends, open_groups, margin) -> float | None:
-    """Choose each open group's assignment by its agreement with the
-    surface (module doc), jointly when the combinations are few, else
-    group by group against everything fixed so far."""
+def _choose_by_plane(spots, calibration, beam_of, status, blends, open_groups, margin,
+                     image_shape) -> None:
+    """Choose every open group's assignment by the frame's total cost
+    (:class:`_Surface`): all combinations when they are few, else
+    coordinate descent from several starts. A spot is sure when every
+    assignment whose cost is within (``margin`` - 1) x the best one's depth
+    disagreement of the best gives it the same beam."""
+    surface = _Surface(spots, calibration, image_shape)
     fixed = [(j, int(b)) for j, b in enumerate(beam_of) if b >= 0 and j not in blends]
-    combos = int(np.prod([len(h) for _, h in open_groups], dtype=float))
     groups = [[list(zip(idx, h)) for h in hyps] for idx, hyps in open_groups]
-    choice = [0] * len(groups)
-    costs_of: list[np.ndarray] = [np.zeros(0)] * len(groups)  # per group: the cost of each of its assignments
-    if len(fixed) >= 2:  # each group against the identified spots
-        for gi, g in enumerate(groups):
-            costs_of[gi] = np.array([_plane_cost(spots, calibration, fixed, [p for p in h if _ranged(p)]) for h in g])
-            choice[gi] = int(np.argmin(costs_of[gi]))
-    elif combos <= MAX_HYPOTHESES:
-        scored = {}
+    group_beams = sorted({int(b) for g in groups for h in g for _, bb in h
+                          for b in (bb if isinstance(bb, tuple) else (bb,)) if b >= 0}
+                         | {b for _, b in fixed})
+    # Every beam of the grid the open groups could hold, for the penalty.
+    interest = sorted(set(group_beams) | {b for b in range(len(calibration.beams))
+                                          if any(b in _beams_of(h) for g in groups for h in g)})
+
+    def total(pick) -> tuple[float, float]:
+        pairs = fixed + [p for gi, k in enumerate(pick) for p in groups[gi][k] if _ranged(p)]
+        return surface.cost(pairs, interest)
+
+    combos = int(np.prod([len(g) for g in groups], dtype=float))
+    scored: dict[tuple, float] = {}
+    if combos <= MAX_HYPOTHESES:
         for pick in itertools.product(*[range(len(g)) for g in groups]):
-            pairs = [p for gi, k in enumerate(pick) for p in groups[gi][k] if _ranged(p)]
-            scored[pick] = _plane_cost(spots, calibration, fixed, pairs)
-        choice = list(min(scored, key=scored.get))
-        for gi, g in enumerate(groups):  # each assignment of a group, the others as chosen
-            costs_of[gi] = np.array([scored[tuple(k if gj == gi else c for gj, c in enumerate(choice))]
-                                     for k in range(len(g))])
+            scored[pick] = total(pick)
     else:
-        for _ in range(3):  # coordinate descent
-            for gi, g in enumerate(groups):
-                others = [p for gj, k in enumerate(choice) if gj != gi for p in groups[gj][k] if _ranged(p)]
-                costs_of[gi] = np.array([_plane_cost(spots, calibration, fixed + others, [p for p in h if _ranged(p)])
-                                         for h in g])
-                choice[gi] = int(np.argmin(costs_of[gi]))
+        for start in np.linspace(0, 1, 5):
+            pick = [int(round(start * (len(g) - 1))) for g in groups]
+            for _ in range(3):
+                before = list(pick)
+                for gi, g in enumerate(groups):
+                    trial = {}
+                    for k in range(len(g)):
+                        cand = tuple(pick[:gi] + [k] + pick[gi + 1:])
+                        if cand not in scored:
+                            scored[cand] = total(cand)
+                        trial[cand] = sum(scored[cand])
+                    pick = list(min(trial, key=trial.get))
+                if pick == before:
+                    break
+    best = min(scored, key=lambda p: sum(scored[p]))
+    depth, penalty = scored[best]
+    limit = depth + penalty + (margin - 1) * max(depth, 1e-12)
+    rivals = [p for p, c in scored.items() if np.isfinite(sum(c)) and sum(c) <= limit]
     for gi, g in enumerate(groups):
-        c = costs_of[gi]
-        # The assignments that fit nearly as well as the chosen one: a spot
-        # is sure when they all give it the same beam.
-        near = [g[k] for k in range(len(g)) if np.isfinite(c[k]) and c[k] <= margin * max(c[choice[gi]], 1e-12)]
-        for pos, (j, b) in enumerate(g[choice[gi]]):
-            sure = np.isfinite(c[choice[gi]]) and all(h[pos][1] == b for h in near)
+        for pos, (j, b) in enumerate(g[best[gi]]):
+            sure = np.isfinite(depth) and all(g[r[gi]][pos][1] == b for r in rivals)
             _assign(j, b, "plane" if sure else "ambiguous", beam_of, status, blends)
-    pairs = [(j, int(b)) for j, b in enumerate(beam_of) if b >= 0 and j not in blends]
-    try:
-        return fit_plane(_points(spots, calibration, pairs)).rms_m
-    except ValueError:
-        return None
+
+
+def _beams_of(assignment) -> set[int]:
+    out = set()
+    for _, b in assignment:
+        out.update(b if isinstance(b, tuple) else (b,))
+    return {b for b in out if b >= 0}

@@ -121,8 +121,13 @@ class PixlCalibration:
             fail("format", f"must be {FORMAT!r} (got {data.get('format')!r})")
 
         def number(value, where: str, positive: bool = False) -> float:
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                fail(where, f"must be a finite number (got {value!r})")
+            try:
+                finite = (not isinstance(value, bool) and isinstance(value, (int, float))
+                          and math.isfinite(float(value)))
+            except OverflowError:
+                finite = False
+            if not finite:
+                fail(where, f"must be a finite number (got {str(value)[:40]})")
             if positive and value <= 0:
                 fail(where, f"must be > 0 (got {value!r})")
             return float(value)
@@ -148,8 +153,8 @@ class PixlCalibration:
             for key in ("beta_x_rad", "beta_y_rad"):
                 if abs(vals[key]) >= math.pi / 2:
                     fail(f"beams[{i}].{key}", f"must be within (-pi/2, pi/2) (got {vals[key]!r})")
-            res = b.get("residual_px", float("nan"))
-            lines.append(BeamLine(**vals, residual_px=float(res) if isinstance(res, (int, float)) else float("nan")))
+            res = b.get("residual_px")
+            lines.append(BeamLine(**vals, residual_px=float(res) if isinstance(res, float) else float("nan")))
         depth = pair("depth_range_m", positive=True)
         if depth[0] >= depth[1]:
             fail("depth_range_m", f"must rise (got {list(depth)})")
@@ -167,6 +172,8 @@ class PixlCalibration:
             data = json.loads(path.read_text())
         except FileNotFoundError:
             raise CalibrationFileError(f"{path}: no such file") from None
+        except OSError as exc:
+            raise CalibrationFileError(f"{path}: cannot be read ({exc.strerror or exc})") from None
         except (json.JSONDecodeError, UnicodeDecodeError) as exc:
             raise CalibrationFileError(f"{path}: not a JSON file ({exc})") from None
         return cls.from_dict(data, str(path))
@@ -186,12 +193,6 @@ class PlaneFit:
         """Distance of points from the plane, positive towards the camera
         (the normal is turned to face the origin)."""
         return (np.atleast_2d(points_m) - self.centroid_m) @ self.normal
-
-    def depth_at_m(self, sight: np.ndarray) -> np.ndarray:
-        """Depth Z where lines of sight (N, 3) from the origin meet the plane."""
-        s = np.atleast_2d(sight)
-        t = (self.centroid_m @ self.normal) / (s @ self.normal)
-        return t * s[:, 2]
 
 
 def fit_plane(points_m: np.ndarray) -> PlaneFit:

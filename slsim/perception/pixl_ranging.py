@@ -82,8 +82,8 @@ def measure(diff_dn: np.ndarray, camera: CameraModel, calibration: PixlCalibrati
         # from the sure ones.
         sure = [j for j in js if ident.trusted[j]]
         use = sure or list(js)
-        raw[b] = spots[use[0]].centroid_px if len(use) == 1 else merged_centroids(spots, use)
-        und[b] = spots[use[0]].undistorted_px if len(use) == 1 else camera.undistort(raw[b][None])[0]
+        raw[b] = merged_centroids(spots, use)
+        und[b] = merged_centroids(spots, use, undistorted=True)
         status[b] = ident.status[use[0]]
         if any(spots[j].clipped for j in js):
             status[b] = "clipped"

@@ -123,7 +123,9 @@ def moment_centroid(image: np.ndarray, mask: np.ndarray) -> np.ndarray:
 def gaussian_centroid(image: np.ndarray, mask: np.ndarray, variance) -> np.ndarray:
     """Centre [px] of an elliptical Gaussian A exp(-(dx^2/2sx^2 + dy^2/2sy^2))
     fitted over ``mask`` by least squares weighted by 1 / ``variance``
-    (per pixel or one number), started from the moments' centroid."""
+    (per pixel or one number), started from the moments' centroid; the
+    moments' centroid itself if the fit fails or ends more than a spot
+    width from it."""
     ys, xs = np.nonzero(mask)
     z = np.asarray(image, float)[ys, xs]
     v = np.broadcast_to(np.asarray(variance, float), np.shape(image))[ys, xs]
@@ -138,5 +140,11 @@ def gaussian_centroid(image: np.ndarray, mask: np.ndarray, variance) -> np.ndarr
         a, cx, cy, sx, sy = p
         return (a * np.exp(-0.5 * (((x - cx) / sx) ** 2 + ((y - cy) / sy) ** 2)) - z) * inv_sd
 
-    fit = least_squares(residuals, [max(z.max(), 1e-9), c0[0], c0[1], sx0, sy0], method="lm")
-    return fit.x[1:3]
+    try:
+        fit = least_squares(residuals, [max(z.max(), 1e-9), c0[0], c0[1], sx0, sy0], method="lm")
+    except ValueError:
+        return c0
+    cx, cy = fit.x[1:3]
+    # A fit that wandered off its spot (a faint or misshapen one) falls back to the moments.
+    inside = xs.min() <= cx <= xs.max() + 1 and ys.min() <= cy <= ys.max() + 1
+    return fit.x[1:3] if fit.success and inside and np.hypot(cx - c0[0], cy - c0[1]) < max(sx0, sy0) else c0

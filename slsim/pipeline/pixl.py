@@ -24,23 +24,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from slsim.camera.chain import DetectorModel
-from slsim.camera.frames import expose_frames
+from slsim.camera.exposure import combine_passes
+from slsim.camera.frames import expose_frames, frame_weights
 from slsim.config.models import Scene
 from slsim.perception.pixl_instrument import BeamLine, PixlCalibration
 from slsim.perception.pixl_spots import difference_image
-from slsim.products.passes import SUN, projector_pass_name
+from slsim.products.passes import projector_pass_name
 from slsim.products.truth import DotTruth
-from slsim.rig import RigPose, beam_directions_projector, rig_pose
-
-
-def lit_projector(scene: Scene):
-    """The one enabled projector of a PIXL scene (ValueError otherwise:
-    [SEED001]'s grids are never on together)."""
-    on = [p for p in scene.projectors if p.enabled]
-    if len(on) != 1:
-        raise ValueError(f"{scene.name}: a PIXL bench needs exactly one enabled projector "
-                         f"(the grids are never on together); enabled: {[p.name for p in on] or 'none'}")
-    return on[0]
+from slsim.rig import RigPose, beam_directions_projector, grating_orders, lit_projector, rig_pose
 
 
 def bench_scene(scene: Scene, target: dict | None = None, tilt_deg: float = 0.0, daylight: bool = False,
@@ -85,6 +76,25 @@ def design_calibration(scene: Scene, camera, depth_range_m: tuple[float, float],
     beams = tuple(BeamLine(b, 0.0, math.atan2(-v[0], v[2]), math.atan2(-v[1], v[2])) for v in d)
     return PixlCalibration(projector.name, beams, (camera.fx_px, camera.fy_px), tuple(camera.principal_point_px),
                            tuple(depth_range_m), float(spot_radius_px))
+
+
+def check_calibration(calibration: PixlCalibration, scene: Scene, camera) -> None:
+    """Refuse a calibration that cannot range ``scene``'s frames: another
+    grid, another beam count, or another camera (focal lengths, principal
+    point); ValueError naming what differs."""
+    projector = lit_projector(scene)
+    n = len(grating_orders(projector))
+    if calibration.projector != projector.name:
+        raise ValueError(f"--calibration: it is of the {calibration.projector!r} grid; scene {scene.name!r} "
+                         f"lights {projector.name!r}")
+    if len(calibration.beams) != n:
+        raise ValueError(f"--calibration: beams: {len(calibration.beams)} beams; the {projector.name!r} grid "
+                         f"of scene {scene.name!r} has {n}")
+    own = (camera.fx_px, camera.fy_px, *camera.principal_point_px)
+    theirs = (*calibration.focal_px, *calibration.principal_point_px)
+    if not np.allclose(own, theirs, rtol=1e-6, atol=1e-6):
+        raise ValueError(f"--calibration: focal_px / principal_point_px {list(theirs)} are not scene "
+                         f"{scene.name!r}'s camera {[round(v, 6) for v in own]}")
 
 
 @dataclass(frozen=True)
@@ -138,14 +148,14 @@ class PixlBench:
         return render_passes(self.rs, seed=seed, only_lit=True)
 
     def expose(self, passes, seed: int = 0, exposure_s: float | None = None) -> PixlFrame:
-        """Laser-on and laser-off frames of rendered ``passes`` (auto-exposed
-        on the brightest spot unless ``exposure_s``), each with its own
-        noise draw of ``seed``."""
+        """Laser-on and laser-off frames of rendered ``passes`` at
+        ``exposure_s``, else the detector's fixed shutter, else auto-exposed
+        on the brightest spot; each frame with its own noise draw of ``seed``."""
         pair = expose_frames(self.scene, passes.images, seed=seed, exposure_s=exposure_s)
         t = pair.exposure_s
         laser = passes.images[self.group].astype(np.float64) * t
-        ambient = passes.images[SUN].astype(np.float64) * t if SUN in passes.images else np.zeros_like(laser)
-        background = ambient + self.detector.dark_current_e_per_s * t
+        ambient = combine_passes(passes.images, frame_weights(self.scene, passes.images, lasers=False))
+        background = (ambient + self.detector.dark_current_e_per_s) * t
         dots = [(k, x0, y0, tile.astype(np.float64) * t) for k, x0, y0, tile in passes.dot_tiles.get(self.group, [])]
         return PixlFrame(pair.laser_on.dn, pair.laser_off.dn, difference_image(pair.laser_on.dn, pair.laser_off.dn),
                          t, passes.dots[self.group], laser, background, self.rs.pose, dots)

@@ -12,10 +12,13 @@ and by Nelder-Mead (``slsim.perception.pixl_calibration``).
 
 The target faces the camera and is uniform, so moving the instrument
 across it changes nothing in the image: the stage's misalignment gamma is
-unobservable, as the rank check reports, and the fit holds it at 0. It
-shows up only as a common scale of B_x, B_y and Z_0 (cos^2 gamma, the
-paper's dZ = step / cos(gamma) against the stage's step cos(gamma) along
-the boresight), which leaves every distance residual unchanged.
+unobservable, as the rank check reports, and the fit holds it at 0. The
+bench moves step cos(gamma) along the boresight per step, while the
+held fit takes dZ = step; the data fix only B / dZ and Z_0 / dZ, so the
+fitted B_x, B_y and Z_0 come out 1 / cos(gamma) too large (4e-5 at
+0.5 deg: 1.5 um of the 40 mm baseline) and every distance residual is
+unchanged. (Freed, the paper's dZ = step / cos(gamma) could not even
+represent a step shorter than the stage's.)
 """
 
 from __future__ import annotations
@@ -30,7 +33,8 @@ from slsim.perception.pixl_calibration import NAMES, GridCalibration, calibrate_
 from slsim.perception.pixl_identify import LocationMaps, location_maps
 from slsim.perception.pixl_instrument import TIP_OFFSET_M, BeamLine, PixlCalibration
 from slsim.perception.pixl_ranging import measure
-from slsim.pipeline.pixl import PixlBench, bench_scene, design_calibration, lit_projector
+from slsim.pipeline.pixl import PixlBench, bench_scene, design_calibration
+from slsim.rig import lit_projector
 
 #: Working ranges of [SEED001] Sec III, stand-off from the tip [m]: the
 #: dense grid 20-40 mm (Fig. 9), the sparse grid 20-100 mm (Fig. 10).
@@ -49,15 +53,17 @@ class StageSweep:
     stage_error_m: float = 5e-6
     seed: int = 0
 
-    def check(self) -> None:
+    def check(self, projector_name: str = "dense") -> None:
+        """ValueError, naming the option, for a sweep that cannot calibrate
+        ``projector_name``'s grid."""
         if not (math.isfinite(self.step_m) and self.step_m > 0):
             raise ValueError(f"--step-mm: must be > 0 (got {self.step_m * 1e3:g})")
-        if self.standoff_range_m is not None:
-            lo, hi = self.standoff_range_m
-            if not (0 < lo < hi):
-                raise ValueError(f"--range-mm: must be 0 < near < far (got {lo * 1e3:g}, {hi * 1e3:g})")
-            if (hi - lo) / self.step_m < 6:
-                raise ValueError("--step-mm: the range holds fewer than 6 steps; a fit needs at least 6")
+        lo, hi = self.range_for(projector_name)
+        if not (0 < lo < hi):
+            raise ValueError(f"--range-mm: must be 0 < near < far (got {lo * 1e3:g}, {hi * 1e3:g})")
+        if self.positions(projector_name) < 6:
+            raise ValueError(f"--step-mm: {hi * 1e3 - lo * 1e3:g} mm of travel holds "
+                             f"{self.positions(projector_name)} positions; a fit needs at least 6")
         if not abs(self.gamma_deg) < 30:
             raise ValueError(f"--gamma-deg: must be within +-30 deg (got {self.gamma_deg:g})")
         if not (math.isfinite(self.stage_error_m) and self.stage_error_m >= 0):
@@ -65,6 +71,11 @@ class StageSweep:
 
     def range_for(self, projector_name: str) -> tuple[float, float]:
         return self.standoff_range_m or WORKING_RANGES_M.get(projector_name, WORKING_RANGES_M["dense"])
+
+    def positions(self, projector_name: str) -> int:
+        """Stage positions over the range, both ends included."""
+        lo, hi = self.range_for(projector_name)
+        return int(math.floor((hi - lo) / self.step_m + 1e-9)) + 1
 
 
 @dataclass
@@ -137,12 +148,12 @@ def run_calibration(scene: Scene, sweep: StageSweep = StageSweep(), laser_spp: i
     ``progress(done, total)`` is called after each stage position."""
     from slsim.perception.pixl_spots import detect_spots
 
-    sweep.check()
     projector = lit_projector(scene)
+    sweep.check(projector.name)
     lo, hi = sweep.range_for(projector.name)
     bench = PixlBench(bench_scene(scene, target=CALIBRATION_TARGET, laser_spp=laser_spp))
     camera, home_depth = bench.camera, scene.rig.slant_range_m
-    n = int(math.floor((hi - lo) / sweep.step_m + 1e-9)) + 1
+    n = sweep.positions(projector.name)
     steps = np.arange(n, dtype=float)
     z_start = lo + TIP_OFFSET_M
     gamma = math.radians(sweep.gamma_deg)

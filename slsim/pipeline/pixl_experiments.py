@@ -41,7 +41,7 @@ from slsim.perception.pixl_instrument import (
 )
 from slsim.perception.pixl_ranging import measure
 from slsim.perception.pixl_spots import moment_centroid
-from slsim.pipeline.pixl import PixlBench, PixlFrame, bench_scene, design_calibration
+from slsim.pipeline.pixl import PixlBench, PixlFrame, bench_scene, check_calibration, design_calibration
 from slsim.pipeline.pixl_calibrate import WORKING_RANGES_M
 
 #: The target kinds of ``slsim pixl measure`` and the bench target each renders.
@@ -83,9 +83,8 @@ class Ranging:
             lo, hi = WORKING_RANGES_M.get(self.bench.projector.name, WORKING_RANGES_M["dense"])
             calibration = design_calibration(scene, self.camera, (lo + TIP_OFFSET_M, hi + TIP_OFFSET_M),
                                              _probe_radius_px(self.bench))
-        elif calibration.projector != self.bench.projector.name:
-            raise ValueError(f"the calibration is of the {calibration.projector!r} grid; "
-                             f"scene {scene.name!r} lights {self.bench.projector.name!r}")
+        else:
+            check_calibration(calibration, self.bench.scene, self.camera)
         self.calibration = calibration
         self.maps = location_maps(calibration, self.camera)
 
@@ -109,7 +108,8 @@ def _probe_radius_px(bench: PixlBench) -> float:
 
 
 # --------------------------------------------------------------------------- centroid accuracy
-def spot_crlb_px(frame: PixlFrame, beam: int, read_noise_e: float, gain_dn_per_e: float) -> np.ndarray:
+def spot_crlb_px(frame: PixlFrame, beam: int, read_noise_e: float, gain_dn_per_e: float,
+                 offset_dn: float = 0.0) -> np.ndarray:
     """The Cramér-Rao bound (sigma_x, sigma_y) [px] of beam ``beam``'s spot:
     its own noise-free laser electrons (the rendered dot tile x exposure:
     PSF and pixels included, no neighbour's light) shifted sub-pixel, on
@@ -130,7 +130,7 @@ def spot_crlb_px(frame: PixlFrame, beam: int, read_noise_e: float, gain_dn_per_e
         return ndimage.shift(win, (y - c0[1], x - c0[0]), order=3, mode="constant")
 
     return position_crlb_px(mean_image, tuple(c0), frame.background_e[ys, xs], read_noise_e, step_px=0.01,
-                            gain_dn_per_e=gain_dn_per_e)
+                            gain_dn_per_e=gain_dn_per_e, offset_dn=offset_dn)
 
 
 @dataclass
@@ -182,7 +182,7 @@ def centroid_accuracy(ranging: Ranging, frames: int = 20, seed: int = 0, progres
     signal = np.full(n, np.nan)
     for k in range(n):
         if np.isfinite(truth[k]).all():
-            crlb[k] = spot_crlb_px(first, k, det.read_noise_e, det.gain_dn_per_e)
+            crlb[k] = spot_crlb_px(first, k, det.read_noise_e, det.gain_dn_per_e, det.black_offset_dn)
             signal[k] = sum(float(tile.sum()) for j, _, _, tile in first.dot_e if j == k)
     err = cents - truth[None]
     rms = float(np.sqrt(np.nanmean(np.sum(err**2, axis=2))))
@@ -259,6 +259,11 @@ def step_summary(scan: Scan) -> dict:
     zt = scan.truth_points_m[:, k, 2]
     x = scan.offsets_m
     ok = np.isfinite(z)
+    if ok.sum() < 6:
+        nan = float("nan")
+        return {"distance_change_mm": nan, "true_change_mm": nan, "transition_width_mm": nan,
+                "transition_nonlinearity": nan, "note": f"the centre spot was ranged at {int(ok.sum())} positions",
+                "paper": {"step_mm": 0.93, "transition": "linear"}}
     x, z, zt = x[ok], z[ok], zt[ok]
     lo, hi = np.median(z[:3]), np.median(z[-3:])
     frac = (z - lo) / (hi - lo)
@@ -320,6 +325,9 @@ def basalt_summary(scan: Scan) -> dict:
     positions where the spot was ranged."""
     out = {}
     ranged = np.isfinite(scan.points_m[:, scan.centre, 2])
+    if ranged.sum() < 3:
+        raise ValueError(f"the centre spot was ranged at {int(ranged.sum())} of {len(ranged)} positions: "
+                         f"no profile")
     for name, pts in (("measured", scan.points_m), ("geometry", scan.truth_points_m)):
         h, plane = profile(pts[:, scan.centre], pts)
         h = np.where(ranged, h, np.nan)
@@ -349,11 +357,9 @@ def thermal_test(scene: Scene, calibration: PixlCalibration | None = None, stand
     rig = scene.rig
     b_op = length_at_temperature_m(rig.baseline_m, rig.structure_cte_per_k, rig.calibration_temperature_c,
                                    rig.operating_temperature_c)
+    # Without a calibration file, Ranging takes the design geometry of the
+    # scene as given: the 20 C drawings, not the shrunk rig it renders.
     ranging = Ranging(scene, {"kind": "plane", "size_m": 0.4}, calibration, laser_spp, baseline_m=b_op)
-    if calibration is None:  # the 20 C drawings, not the shrunk rig's
-        cal = design_calibration(scene, ranging.camera, ranging.calibration.depth_range_m,
-                                 ranging.calibration.spot_radius_px)
-        ranging.calibration, ranging.maps = cal, location_maps(cal, ranging.camera)
     lo, hi = WORKING_RANGES_M.get(ranging.bench.projector.name, WORKING_RANGES_M["dense"])
     standoffs = np.asarray(standoffs_m if standoffs_m is not None else np.linspace(lo, hi, 5), float)
     bench, rows = ranging.bench, []
@@ -423,6 +429,8 @@ def approach_test(scene: Scene, calibration: PixlCalibration | None = None, stan
                      "hazard_spots": np.flatnonzero(flagged).tolist(),
                      "true_hazard_spots": np.flatnonzero(true_hazard & seen).tolist(),
                      "missed": np.flatnonzero(true_hazard & seen & ~flagged).tolist(),
+                     # on the pebble but never ranged (missing, clipped, blended, ambiguous)
+                     "unranged_true_hazards": np.flatnonzero(true_hazard & ~seen).tolist(),
                      "false_alarms": np.flatnonzero(flagged & ~true_hazard).tolist(),
                      "hazard": bool(flagged.any()), "flags": m.flags()})
         if progress:
@@ -432,4 +440,5 @@ def approach_test(scene: Scene, calibration: PixlCalibration | None = None, stan
                        "offset_mm": [v * 1e3 for v in bench.scene.world.target.pebble_offset_m]},
             "standoffs": rows,
             "missed_total": int(sum(len(r["missed"]) for r in rows)),
+            "unranged_true_hazards_total": int(sum(len(r["unranged_true_hazards"]) for r in rows)),
             "false_alarms_total": int(sum(len(r["false_alarms"]) for r in rows))}
