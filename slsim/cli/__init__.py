@@ -445,3 +445,4 @@ def main() -> None:
 # The detector and scoring commands (they use the helpers above).
 from slsim.cli import score as _score_commands  # noqa: E402,F401
 from slsim.cli import pixl as _pixl_commands  # noqa: E402,F401
+from slsim.cli import sweep as _sweep_commands  # noqa: E402,F401

@@ -1,0 +1,92 @@
+"""``slsim sweep``: seed 000 Eq. 1's contrast over laser power x wavelength,
+closed form, against its own linearity, independent spectral arithmetic
+and ``slsim design``."""
+
+import csv
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from reference import curve
+from support import ROOT, load
+
+from slsim.design.sweep import SweepGrid, analytic_sweep, parse_axis
+
+
+def test_contrast_is_linear_in_power_and_the_design_answer_reaches_the_threshold():
+    """Eq. 1: C - 1 = L_laser / L_sun, and L_laser is proportional to P; so
+    (C - 1) / P is the same at every power, and the reported power for the
+    threshold gives exactly C = T."""
+    scene = load("bumper_day_1p2m")
+    rows = analytic_sweep(scene, SweepGrid((0.01, 0.05, 0.3), (660.0, 808.0)))
+    for lam in (660.0, 808.0):
+        sel = [r for r in rows if r["wavelength_nm"] == lam]
+        k = [(r["contrast_ratio"] - 1) / r["laser_power_w"] for r in sel]
+        assert np.allclose(k, k[0], rtol=1e-12)
+        p_t = sel[0]["power_for_threshold_w"]
+        at = analytic_sweep(scene, SweepGrid((p_t,), (lam,)))[0]
+        assert at["contrast_ratio"] == pytest.approx(scene.hazard.contrast_threshold, rel=1e-9)
+
+
+def test_the_scenes_own_point_is_slsim_designs():
+    from slsim.design import design
+
+    scene = load("bumper_day_1p2m")
+    p = scene.projectors[0]
+    row = analytic_sweep(scene, SweepGrid((p.power_w,), (p.wavelength_nm,)))[0]
+    assert row["contrast_ratio"] == pytest.approx(design(scene).contrast_ratio, rel=1e-9)
+
+
+def test_a_tracking_filter_scales_the_laser_by_qe_lens_albedo_and_photon_count():
+    """With the filter moved along with the laser, the filter factor is the
+    same at every wavelength, so the laser rate's ratio between 700 and
+    900 nm is that of QE x lens x albedo x lambda (photons per joule) --
+    read here from spectra/*.csv -- to 1 % (the 3 nm line averages them)."""
+    scene = load("bumper_day_1p2m")
+    cam = scene.camera
+    a, b = analytic_sweep(scene, SweepGrid((0.1,), (700.0, 900.0)))
+
+    def chain(lam):
+        return (curve(cam.sensor.quantum_efficiency, lam) * curve(cam.lens.transmission, lam)
+                * curve(scene.terrain.surface.albedo, lam) * lam)
+
+    assert a["laser_rate_e_per_s"] / b["laser_rate_e_per_s"] == pytest.approx(chain(700.0) / chain(900.0), rel=0.01)
+    # and a fixed 660 nm band-pass filter leaves almost nothing of a 900 nm laser
+    fixed = analytic_sweep(scene, SweepGrid((0.1,), (900.0,), filter_mode="fixed"))[0]
+    assert fixed["laser_rate_e_per_s"] < 0.2 * b["laser_rate_e_per_s"]
+
+
+def test_axes_parse_and_refuse():
+    assert parse_axis("0.01:1:10", "--x") == pytest.approx(tuple(np.linspace(0.01, 1, 10)))
+    assert parse_axis("808", "--x") == (808.0,)
+    for bad in ("1:2", "a:b:3", "1:2:0", ""):
+        with pytest.raises(ValueError, match="--x"):
+            parse_axis(bad, "--x")
+    with pytest.raises(ValueError, match="--laser-power-w"):
+        SweepGrid((0.0, 1.0), (660.0,)).check()
+    with pytest.raises(ValueError, match="--sun-elevation-deg"):
+        SweepGrid((1.0,), (660.0,), sun_elevations_deg=(0.0,)).check()
+
+
+def _slsim(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "slsim.cli", *args], capture_output=True, text=True, cwd=cwd)
+
+
+def test_cli_sweep_writes_the_grid_and_refuses_bad_axes(tmp_path):
+    """The acceptance grid: 10 powers x 5 wavelengths on the lunar polar
+    day scene, a CSV of 50 rows and the heat map; a bad axis is one line,
+    exit 2, nothing written."""
+    scene = str(ROOT / "scenes" / "lunar_polar_day.yaml")
+    r = _slsim("sweep", scene, "--laser-power-w", "0.01:1:10", "--wavelength-nm", "600:1000:5", "-o", "out",
+               "--json", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    rows = list(csv.DictReader((tmp_path / "out" / "sweep.csv").open()))
+    assert len(rows) == 50 and {float(x["wavelength_nm"]) for x in rows} == {600, 700, 800, 900, 1000}
+    assert (tmp_path / "out" / "sweep.png").stat().st_size > 10_000
+    assert json.loads(r.stdout)["points"] == 50
+    bad = _slsim("sweep", scene, "--laser-power-w", "1:2", "--wavelength-nm", "600:1000:5", "-o", "bad",
+                 cwd=tmp_path)
+    assert bad.returncode == 2 and bad.stderr.startswith("slsim: error: --laser-power-w")
+    assert "Traceback" not in bad.stderr and not (tmp_path / "bad").exists()
