@@ -19,6 +19,7 @@ def test_notebook_runs(path, tmp_path, monkeypatch, scene_dir, renderer):
     assert code
     # Run in a scratch copy of the root's layout: scenes and spectra are read, out/ is written.
     monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("SLSIM_NOTEBOOK_SMALL", "1")  # the notebooks' small-size switch
     os.symlink(scene_dir, tmp_path / "scenes")
     namespace: dict = {}
     for i, src in enumerate(code):
@@ -30,3 +31,15 @@ def test_notebook_runs(path, tmp_path, monkeypatch, scene_dir, renderer):
         assert namespace["dots"].visible.sum() == 11
         # Auto-exposure: the brightest pixel at 230 of 255 (seed 000), within shot noise.
         assert 222 <= namespace["pair"].laser_on.dn.max() <= 238
+    if path.name == "01_sensor_design.ipynb":
+        assert (tmp_path / "out" / "notebooks" / "01" / "sweep.png").is_file()
+        assert namespace["d"].min_disparity_px == pytest.approx(15.39, abs=0.01)
+        assert len(namespace["rows"]) == 8 * 5 * 2
+    if path.name == "04_pixl.ipynb":
+        for name in ("calibration.png", "location_maps.png", "basalt.png"):
+            assert (tmp_path / "out" / "notebooks" / "04" / name).is_file()
+        # seed 001's figures, which the small run still beats or meets
+        assert namespace["report"]["centroid_residual_px"] < 0.5
+        assert namespace["report"]["distance_residual_um"] < 50
+        assert abs(namespace["m"]["dimple_depth_mm"] - 2.4) < 0.3
+        assert all(row["distance_bias_mm"] > 0 for row in namespace["thermal"]["standoffs"])
