@@ -90,3 +90,26 @@ def test_cli_sweep_writes_the_grid_and_refuses_bad_axes(tmp_path):
                  cwd=tmp_path)
     assert bad.returncode == 2 and bad.stderr.startswith("slsim: error: --laser-power-w")
     assert "Traceback" not in bad.stderr and not (tmp_path / "bad").exists()
+
+
+def test_two_laser_powers_give_identical_frames_where_the_laser_adds_no_light():
+    """Common random numbers along the power axis: the keyed noise draws
+    each pixel from (seed, frame, pixel) alone, so a frame at 10x the
+    laser power is byte-identical wherever the laser pass is 0, and
+    brighter where it is not. (The laser stays below the full well here:
+    a saturated pixel rightly blooms along its column.)"""
+    from slsim.camera.frames import expose_frames
+    from slsim.products.passes import projector_pass_name, scene_pass_names
+
+    scene = load("bumper_day_1p2m")
+    h, w = scene.camera.sensor.height_px, scene.camera.sensor.width_px
+    rng = np.random.default_rng(4)
+    passes = {name: np.zeros((h, w), np.float32) for name in scene_pass_names(scene)}
+    passes["sun"] = rng.uniform(2e3, 2e4, (h, w)).astype(np.float32)
+    laser = passes[projector_pass_name(scene.projectors[0])]
+    laser[400:420, 300:900:60] = 5e4  # below the full well at 10x (no blooming)
+    lo = expose_frames(scene, passes, seed=7, exposure_s=2e-3, laser_scale=1.0).laser_on.dn
+    hi = expose_frames(scene, passes, seed=7, exposure_s=2e-3, laser_scale=10.0).laser_on.dn
+    dark = laser == 0
+    assert np.array_equal(lo[dark], hi[dark])
+    assert (hi[~dark].astype(int) >= lo[~dark]).all() and (hi[~dark] > lo[~dark]).mean() > 0.9
