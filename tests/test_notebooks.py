@@ -43,3 +43,13 @@ def test_notebook_runs(path, tmp_path, monkeypatch, scene_dir, renderer):
         assert namespace["report"]["distance_residual_um"] < 50
         assert abs(namespace["m"]["dimple_depth_mm"] - 2.4) < 0.3
         assert all(row["distance_bias_mm"] > 0 for row in namespace["thermal"]["standoffs"])
+    if path.name == "02_render_day_night.ipynb":
+        assert (tmp_path / "out" / "notebooks" / "02" / "day_night.png").is_file()
+        # Poisson shot noise from two noise draws of one render: 6400 pixels
+        # estimate the variance to 1.8 %, so 10 % holds the ratio at 1.
+        assert namespace["shot_ratio"] == pytest.approx(1.0, abs=0.1)
+    if path.name == "03_virtual_bumper.ipynb":
+        score = namespace["scores"]["bumper_night_1p2m"]
+        assert len(score.frames) == 6
+        assert (tmp_path / "out" / "notebooks" / "03" / "plots").is_dir()
+        assert len(namespace["mine"]["bumper_night_1p2m"].frames) == 6
