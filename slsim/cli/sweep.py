@@ -71,9 +71,15 @@ def sweep(scene: Path = SceneArg,
     if as_json:
         _print_json(report)
         return
-    typer.echo(f"{len(rows)} grid points of {cfg.name} (filter {filter_mode}); power for contrast "
-               f"{report['threshold']:g}:")
-    for item in report["power_for_threshold_w"]:
+    if cfg.environment.sun is None:
+        typer.echo(f"{len(rows)} grid points of {cfg.name}: no Sun, so any laser power clears the contrast")
+    elif cfg.hazard is None:
+        typer.echo(f"{len(rows)} grid points of {cfg.name}: the scene sets no hazard.contrast_threshold; "
+                   f"contrasts in {out / 'sweep.csv'}")
+    else:
+        typer.echo(f"{len(rows)} grid points of {cfg.name} (filter {filter_mode}); power for contrast "
+                   f"{report['threshold']:g}:")
+    for item in report["power_for_threshold_w"] if cfg.environment.sun is not None and cfg.hazard else []:
         cells = ", ".join(f"{w} nm {p * 1e3:.3g} mW" for w, p in item["by_wavelength_nm"].items())
         typer.echo(f"  range {item['range_m']:g} m, Sun {item['sun_elevation_deg']:g} deg: {cells}")
     typer.echo(f"wrote {out}")
