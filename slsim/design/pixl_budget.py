@@ -48,7 +48,6 @@ from slsim.rig import grating_orders as projector_orders
 TABLE_2_M = {"thermal": 0.4e-3, "calibration": 0.3e-3, "centroiding": 0.4e-3, "wavelength": 0.2e-3,
              "gravity": 0.1e-3}
 TABLE_2_TOTAL_M = 0.7e-3
-TERMS = ("thermal", "wavelength", "calibration", "centroiding", "gravity")
 
 
 @dataclass(frozen=True)

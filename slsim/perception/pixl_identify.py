@@ -251,7 +251,7 @@ def identify(spots: list[Spot], maps: LocationMaps, calibration: PixlCalibration
             for j, b in zip(idx, hyps[0]):
                 _assign(j, b, "ambiguous", beam_of, status, blends)
     elif open_groups:
-        _choose_by_plane(spots, calibration, beam_of, status, blends, open_groups, margin, maps.maps.shape[1:])
+        _choose_by_surface(spots, calibration, beam_of, status, blends, open_groups, margin, maps.maps.shape[1:])
     found = set(beam_of[beam_of >= 0].tolist()) | {b for pair in blends.values() for b in pair}
     missing = tuple(b for b in range(len(calibration.beams)) if b not in found)
     return Identification(beam_of, tuple(status), missing, blends)
@@ -321,7 +321,6 @@ class _Surface:
             by_beam.setdefault(int(b), []).append(j)
         if len(by_beam) < 3:
             return float("inf"), 0.0
-        beams = list(by_beam)
         pts = np.array([self.point(b, tuple(js)) for b, js in by_beam.items()])
         pos = np.array([np.mean([self.spots[j].centroid_px for j in js], axis=0) for js in by_beam.values()])
         d = np.hypot(pos[:, None, 0] - pos[None, :, 0], pos[:, None, 1] - pos[None, :, 1])
@@ -356,7 +355,7 @@ class _Surface:
         return cost, penalty
 
 
-def _choose_by_plane(spots, calibration, beam_of, status, blends, open_groups, margin,
+def _choose_by_surface(spots, calibration, beam_of, status, blends, open_groups, margin,
                      image_shape) -> None:
     """Choose every open group's assignment by the frame's total cost
     (:class:`_Surface`): all combinations when they are few, else
@@ -366,12 +365,9 @@ def _choose_by_plane(spots, calibration, beam_of, status, blends, open_groups, m
     surface = _Surface(spots, calibration, image_shape)
     fixed = [(j, int(b)) for j, b in enumerate(beam_of) if b >= 0 and j not in blends]
     groups = [[list(zip(idx, h)) for h in hyps] for idx, hyps in open_groups]
-    group_beams = sorted({int(b) for g in groups for h in g for _, bb in h
-                          for b in (bb if isinstance(bb, tuple) else (bb,)) if b >= 0}
-                         | {b for _, b in fixed})
-    # Every beam of the grid the open groups could hold, for the penalty.
-    interest = sorted(set(group_beams) | {b for b in range(len(calibration.beams))
-                                          if any(b in _beams_of(h) for g in groups for h in g)})
+    # The beams some assignment of an open group gives a spot: the ones
+    # another may leave empty in view (fixed beams always have theirs).
+    interest = sorted(set().union(*(_beams_of(h) for g in groups for h in g)))
 
     def total(pick) -> tuple[float, float]:
         pairs = fixed + [p for gi, k in enumerate(pick) for p in groups[gi][k] if _ranged(p)]
