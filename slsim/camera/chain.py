@@ -59,6 +59,11 @@ class FixedPattern:
     dark_e_per_s: np.ndarray
     hot: np.ndarray
 
+    def rows(self, y0: int, y1: int) -> "FixedPattern":
+        """The patterns of image rows ``y0 .. y1 - 1`` (a band exposed on
+        its own, keyed with ``NoiseKey(first_pixel=y0 * width)``)."""
+        return FixedPattern(self.gain[y0:y1], self.dark_e_per_s[y0:y1], self.hot[y0:y1])
+
 
 #: Keys of the fixed patterns' random streams: each pattern draws from its
 #: own stream, so switching one pattern on or off leaves the others alone.
@@ -105,7 +110,7 @@ def dark_current_map(model: DetectorModel, pattern: FixedPattern, hot_pixels: bo
 def photo_electrons_mean(rate_e_per_s: np.ndarray, exposure_s: float, gain_map: np.ndarray | None) -> np.ndarray:
     """Exposure and PRNU: mean photo-electrons, rate x t x per-pixel gain
     (a new float64 array)."""
-    mean = np.multiply(np.asarray(rate_e_per_s), exposure_s, dtype=np.float64)
+    mean = np.multiply(np.asarray(rate_e_per_s), exposure_s, dtype=np.float64, order="C")
     if gain_map is not None:
         mean *= gain_map
     return mean

@@ -70,7 +70,7 @@ from functools import lru_cache
 
 import numpy as np
 
-__all__ = ["CHUNK", "INVERSION_MAX_MEAN", "MAX_MEAN", "NoiseKey", "READ_STREAM", "SHOT_STREAM", "THREADED_CHUNK",
+__all__ = ["CHUNK", "INVERSION_MAX_MEAN", "MAX_MEAN", "NoiseKey", "PixelNoiseKey", "READ_STREAM", "SHOT_STREAM", "THREADED_CHUNK",
            "THREADS", "bits", "log_poisson_pmf", "normal", "poisson", "uniform"]
 
 _M64 = (1 << 64) - 1
@@ -99,17 +99,52 @@ _MAX_TRIES = 1000  # rejection rounds; P(a pixel rejects 1000 times) < 0.5^1000
 class NoiseKey:
     """The key of one frame's noise: the run's ``seed`` and the ``frame``
     (integers in [0, 2^64)). Pass it to ``expose`` in place of a numpy
-    Generator for keyed shot and read noise."""
+    Generator for keyed shot and read noise.
+
+    ``first_pixel`` is the flat index, in the whole frame, of the first
+    pixel of the array the key draws for (0: the array is the frame). A
+    band of whole rows ``frame[y0:y1]`` keyed with ``first_pixel = y0 *
+    width`` draws exactly the numbers those rows get in the whole frame:
+    output i + n of splitmix64 started at K is output i of the one started
+    at K + n gamma, so the offset moves the start, not the pixels. It must
+    be even (the read noise draws for pixel pairs)."""
 
     seed: int
     frame: int = 0
+    first_pixel: int = 0
+
+    def at(self, pixels) -> "PixelNoiseKey":
+        """This key for an array whose element i is frame pixel
+        ``pixels[i]`` (see :class:`PixelNoiseKey`)."""
+        return PixelNoiseKey(self.seed, self.frame, self.first_pixel, np.asarray(pixels, np.int64))
 
     def __post_init__(self):
-        for name in ("seed", "frame"):
+        if self.first_pixel % 2:
+            raise ValueError(f"NoiseKey.first_pixel must be even (got {self.first_pixel!r})")
+        for name in ("seed", "frame", "first_pixel"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 0 <= int(v) <= _M64:
                 raise ValueError(f"NoiseKey.{name} must be an integer in [0, 2^64) (got {v!r})")
             object.__setattr__(self, name, int(v))
+
+
+@dataclass(frozen=True, eq=False)
+class PixelNoiseKey(NoiseKey):
+    """A key for an array of chosen frame pixels: element i draws what
+    pixel ``pixels[i]`` (its flat index in the frame) draws in the whole
+    frame, so pixels may come in any order, and repeat (the same pixel at
+    several exposures levels -- a laser power sweep -- draws the same
+    numbers, as common random numbers should). For the read noise, drawn
+    per pixel pair, the elements must come in whole pairs: (2m, 2m + 1) at
+    element positions (2j, 2j + 1)."""
+
+    pixels: np.ndarray = None
+
+    def __post_init__(self):
+        super().__post_init__()
+        p = np.asarray(self.pixels)
+        if p.ndim != 1 or (p.size and p.min() < 0):
+            raise ValueError("PixelNoiseKey.pixels must be flat pixel indices >= 0")
 
 
 def _mix64(z: int) -> int:
@@ -130,13 +165,32 @@ def _draw_state(seed: int, frame: int, stream: int, draw: int) -> int:
 class _States:
     """splitmix64 starts of one key and stream, by draw."""
 
-    def __init__(self, key: NoiseKey, stream: int):
+    def __init__(self, key: NoiseKey, stream: int, per_draw: int = 1):
         if not isinstance(key, NoiseKey):
             raise TypeError(f"key must be a NoiseKey (got {type(key).__name__})")
         self.key, self.stream = key, int(stream)
+        #: The start's shift for ``key.first_pixel``: draws are per pixel
+        #: (``per_draw`` 1) or per pixel pair (2).
+        self.shift = (key.first_pixel // per_draw) * _GAMMA
+        #: A ``PixelNoiseKey``'s key index of each element (pixel or pair).
+        self.keymap = None
+        pixels = getattr(key, "pixels", None)
+        if pixels is not None:
+            if per_draw == 2:
+                if pixels.size % 2 or np.any(pixels[0::2] % 2) or np.any(pixels[1::2] != pixels[0::2] + 1):
+                    raise ValueError("PixelNoiseKey: read noise needs whole pixel pairs (2m, 2m + 1) in order")
+                pixels = pixels[0::2] // 2
+            self.keymap = np.ascontiguousarray(pixels, dtype=np.uint64)
+
+    def index(self, index: np.ndarray | None, start: int, m: int) -> np.ndarray | None:
+        """The key indices of elements ``index`` (None: ``start ..
+        start + m - 1``): themselves, or through a ``PixelNoiseKey``'s map."""
+        if self.keymap is None:
+            return index
+        return self.keymap[start:start + m] if index is None else self.keymap.take(index.view(np.int64))
 
     def __getitem__(self, draw: int) -> int:
-        return _draw_state(self.key.seed, self.key.frame, self.stream, draw)
+        return (_draw_state(self.key.seed, self.key.frame, self.stream, draw) + self.shift) & _M64
 
 
 # --------------------------------------------------------------------------- uniforms
@@ -188,12 +242,12 @@ def bits(key: NoiseKey, stream: int, draw: int, index) -> np.ndarray:
     """The 64-bit outputs (uint64) of draw ``draw`` of ``stream`` at flat
     indices ``index`` (integers >= 0; pixels, or pixel pairs for the read
     noise): the numbers the samplers start from."""
-    _States(key, stream)
+    st = _States(key, stream, per_draw=2 if stream == READ_STREAM else 1)
     idx = np.asarray(index, dtype=np.int64)
     if idx.size and idx.min() < 0:
         raise ValueError("indices must be >= 0")
     flat = np.ascontiguousarray(idx.ravel())
-    state = _draw_state(key.seed, key.frame, int(stream), int(draw))
+    state = st[int(draw)]
     out = np.empty((1, flat.size), np.uint64)
     return _bits((state,), flat.view(np.uint64), 0, flat.size, out, np.empty_like(out))[0].reshape(idx.shape)
 
@@ -376,7 +430,7 @@ def _search_first(lam, pos, start, out, st, ws):
     m = lam.size
     f = ws.f
     index = None if pos is None else (pos + start).view(np.uint64)
-    u = _uniforms((st[0],), index, start, m, f[1:2], ws.u)[0]
+    u = _uniforms((st[0],), st.index(index, start, m), start, m, f[1:2], ws.u)[0]
     p = np.negative(lam, out=f[2, :m])
     np.exp(p, out=p)
     cdf = f[3, :m]
@@ -489,7 +543,7 @@ def _ptrs_try(r: int, index, start: int, lam: np.ndarray, st: _States, ws: _Work
     Returns k (a view of ``ws``) and the positions of the rejected."""
     m = lam.size
     f = ws.f
-    U, V = _uniforms((st[2 * r], st[2 * r + 1]), index, start, m, f[1:3], ws.u)
+    U, V = _uniforms((st[2 * r], st[2 * r + 1]), st.index(index, start, m), start, m, f[1:3], ws.u)
     U -= 0.5
     us = np.abs(U, out=f[3, :m])
     np.subtract(0.5, us, out=us)
@@ -614,7 +668,7 @@ def normal(shape, key: NoiseKey, sigma: float = 1.0, stream: int = READ_STREAM, 
     res = _result(shape, out)
     buf = res.reshape(-1) if n % 2 == 0 else np.empty(2 * pairs)
     b2 = buf.reshape(pairs, 2)
-    st, threads = _States(key, stream), _threads(threads)
+    st, threads = _States(key, stream, per_draw=2), _threads(threads)
     firsts = _map(lambda s, e: _polar_first(s, e - s, b2, sigma, st), pairs, threads)
     if firsts:
         (idx,) = _concat(firsts)
@@ -663,7 +717,7 @@ def _polar_try(r: int, index, start: int, m: int, sigma: float, st: _States, ws:
     / s) in ``xy`` (m, 2). On the 32-bit grid |z| <= sqrt(-2 ln 2^-63) =
     9.3, and the grid is finer than the law out to ~7 sigma (P(|z| > 7) =
     3e-12). Returns the accepted (a view of ``ws``)."""
-    z = _bits((st[r],), index, start, m, ws.u[0:1], ws.u[1:2])[0]
+    z = _bits((st[r],), st.index(index, start, m), start, m, ws.u[0:1], ws.u[1:2])[0]
     w = z.view(np.int32).reshape(m, 2)  # (low, high) words, little-endian
     if not _LITTLE:
         w = w[:, ::-1]

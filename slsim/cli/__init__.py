@@ -65,6 +65,20 @@ RUN_FAILED = 1
 
 
 @contextlib.contextmanager
+def progress_bar(label: str, unit: str = ""):
+    """A progress bar with an ETA on stderr (hidden when it is not a
+    terminal); yields ``tick(done, total)``."""
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    console = Console(stderr=True)
+    with Progress(TextColumn(label), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(), transient=True,
+                  console=console, disable=not console.is_terminal) as bar:
+        task = bar.add_task(unit or label, total=None)
+        yield lambda done, total: bar.update(task, completed=done, total=total)
+
+
+@contextlib.contextmanager
 def _run_failures():
     """A run that fails for a reason outside the input (a full disk, a
     renderer that cannot start) ends in one ``slsim: error:`` line and exit

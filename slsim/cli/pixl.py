@@ -81,12 +81,10 @@ def _spp(spp: Optional[int]) -> Optional[int]:
 
 @contextlib.contextmanager
 def _bar(label: str):
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+    from slsim.cli import progress_bar
 
-    with _run_failures(), Progress(TextColumn(label), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
-                                   transient=True) as bar:
-        task = bar.add_task(label, total=None)
-        yield lambda done, total: bar.update(task, completed=done, total=total)
+    with _run_failures(), progress_bar(label) as tick:
+        yield tick
 
 
 def _write(out: Path, report: dict, plots) -> None:

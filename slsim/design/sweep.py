@@ -31,11 +31,10 @@ import numpy as np
 from slsim.config.models import Scene
 from slsim.design import sources
 from slsim.physics.response import CameraResponse
-from slsim.spectral import Curve, resolve_curve
-from slsim.spectral.registry import make_sd
+from slsim.spectral import Curve, resolve_curve, shifted_curve
 
 FILTER_MODES = ("track", "fixed")
-COLUMNS = ("laser_power_w", "wavelength_nm", "range_m", "sun_elevation_deg", "laser_rate_e_per_s",
+COLUMNS = ("sun", "laser_power_w", "wavelength_nm", "range_m", "sun_elevation_deg", "laser_rate_e_per_s",
            "sun_rate_e_per_s", "contrast_ratio", "threshold", "meets_threshold", "power_for_threshold_w")
 
 
@@ -62,6 +61,40 @@ class SweepGrid:
             raise ValueError(f"--filter: must be track or fixed (got {self.filter_mode!r})")
 
 
+#: Suns a sweep can set side by side: the scene's own, an airless body's
+#: (ASTM G173 extraterrestrial at the body's distance; the Moon: 1 AU)
+#: and the Earth's surface under a clear sky (SPECTRL2, with its sky).
+SUN_MODELS = ("scene", "lunar", "terrestrial")
+
+
+def parse_suns(text: str) -> tuple[str, ...]:
+    """``--suns a,b`` -> the Sun models, each in :data:`SUN_MODELS`."""
+    suns = tuple(dict.fromkeys(t.strip() for t in text.split(",") if t.strip()))
+    bad = [t for t in suns if t not in SUN_MODELS]
+    if bad or not suns:
+        raise ValueError(f"--suns: give some of {', '.join(SUN_MODELS)}, comma-separated (got {text!r})")
+    return suns
+
+
+def sun_variant(scene: Scene, model: str, elevation_deg: float | None = None) -> Scene:
+    """``scene`` under Sun ``model`` (:data:`SUN_MODELS`) at its Sun's
+    elevation and azimuth, or at ``elevation_deg``; a night scene needs
+    ``elevation_deg`` for any model but ``scene``."""
+    raw = scene.model_dump(mode="json")
+    sun = raw["environment"]["sun"]
+    if model != "scene":
+        if sun is None and elevation_deg is None:
+            raise ValueError(f"--suns {model}: {scene.name} has no Sun; give --sun-elevation-deg")
+        base = {"elevation_deg": 45.0, "azimuth_deg": 0.0} if sun is None else \
+            {"elevation_deg": sun["elevation_deg"], "azimuth_deg": sun["azimuth_deg"]}
+        raw["environment"] = {"body": "moon" if model == "lunar" else "earth",
+                              "sun": {**base, "spectrum": "astm_g173_extraterrestrial" if model == "lunar"
+                                      else "spectrl2"}}
+    if elevation_deg is not None and raw["environment"]["sun"] is not None:
+        raw["environment"]["sun"]["elevation_deg"] = float(elevation_deg)
+    return Scene.model_validate(raw)
+
+
 def parse_axis(text: str, option: str) -> tuple[float, ...]:
     """``A:B:N`` -> N values evenly from A to B (``A`` alone: one value)."""
     parts = text.split(":")
@@ -76,14 +109,6 @@ def parse_axis(text: str, option: str) -> tuple[float, ...]:
     except ValueError:
         pass
     raise ValueError(f"{option}: give A:B:N (N values from A to B) or one number (got {text!r})")
-
-
-def shifted_curve(curve: Curve, shift_nm: float) -> Curve:
-    """``curve`` moved by ``shift_nm`` along the wavelength axis, same shape."""
-    extrapolation = curve.metadata.get("extrapolation", "zero")
-    sd = make_sd(curve.wavelengths_nm + shift_nm, curve.values, f"{curve.name}+{shift_nm:g}nm",
-                 "zero" if extrapolation == "zero" else "constant")
-    return Curve(sd.name, sd, {**curve.metadata, "method": f"{curve.name} moved by {shift_nm:g} nm"})
 
 
 def _variant(scene: Scene, wavelength_nm: float, range_m: float | None, elevation_deg: float | None) -> Scene:
@@ -116,8 +141,17 @@ def _rates(scene: Scene, filter_curve: Curve) -> tuple[float, float]:
     return best[0], sources.sun_rate_e_per_s(scene, best[1], response)
 
 
-def analytic_sweep(scene: Scene, grid: SweepGrid, progress=None) -> list[dict]:
-    """One row per grid point (:data:`COLUMNS`), power fastest."""
+def analytic_sweep(scene: Scene, grid: SweepGrid, progress=None, suns: tuple[str, ...] = ("scene",)) -> list[dict]:
+    """One row per grid point (:data:`COLUMNS`), power fastest, for each
+    Sun model of ``suns`` in turn."""
+    rows = []
+    for model in suns:
+        variant = scene if model == "scene" else sun_variant(scene, model, (grid.sun_elevations_deg or (None,))[0])
+        rows += [{"sun": model, **r} for r in _analytic_rows(variant, grid, progress)]
+    return rows
+
+
+def _analytic_rows(scene: Scene, grid: SweepGrid, progress=None) -> list[dict]:
     grid.check()
     lit = [p for p in scene.projectors if p.enabled]
     if not lit:
@@ -149,46 +183,46 @@ def analytic_sweep(scene: Scene, grid: SweepGrid, progress=None) -> list[dict]:
     return rows
 
 
-def plot_sweep(rows: list[dict], path) -> None:
-    """Heat map of the contrast over wavelength x power with the threshold
-    T contour, one panel per (range, Sun elevation) (at most four), and
-    the power that reaches T against wavelength."""
-    import matplotlib
+def rate_interval(hits: int, trials: int, confidence: float = 0.95) -> tuple[float, float]:
+    """Wilson score interval of a success rate (scipy's ``binomtest``);
+    (nan, nan) without trials."""
+    from scipy.stats import binomtest
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.colors import LogNorm
+    if trials <= 0:
+        return float("nan"), float("nan")
+    ci = binomtest(int(hits), int(trials)).proportion_ci(confidence_level=confidence, method="wilson")
+    return float(ci.low), float(ci.high)
 
-    combos = list(dict.fromkeys((r["range_m"], r["sun_elevation_deg"]) for r in rows))[:4]
-    powers = sorted({r["laser_power_w"] for r in rows})
-    lams = sorted({r["wavelength_nm"] for r in rows})
-    fig, axes = plt.subplots(1, len(combos) + 1, figsize=(4.2 * (len(combos) + 1), 3.6), squeeze=False)
-    for ax, (rng, elev) in zip(axes[0], combos):
-        c = np.full((len(powers), len(lams)), np.nan)
-        for r in rows:
-            if (r["range_m"], r["sun_elevation_deg"]) == (rng, elev):
-                c[powers.index(r["laser_power_w"]), lams.index(r["wavelength_nm"])] = r["contrast_ratio"]
-        finite = np.isfinite(c)
-        if finite.any():
-            mesh = ax.pcolormesh(lams, powers, np.where(finite, c, np.nan), shading="nearest",
-                                 norm=LogNorm(vmin=max(np.nanmin(c), 1.0), vmax=max(np.nanmax(c), 1.01)))
-            fig.colorbar(mesh, ax=ax, label="contrast (Eq. 1)")
-            t = rows[0]["threshold"]
-            if math.isfinite(t) and len(powers) > 1 and len(lams) > 1 and np.nanmin(c) < t < np.nanmax(c):
-                ax.contour(lams, powers, c, levels=[t], colors="w", linewidths=1.5)
-        ax.set_xlabel("wavelength [nm]")
-        ax.set_ylabel("laser power [W]")
-        ax.set_title(f"range {rng:g} m, Sun {elev:g} deg", fontsize=9)
-    ax = axes[0][-1]
-    for rng, elev in combos:
-        sel = sorted({(r["wavelength_nm"], r["power_for_threshold_w"]) for r in rows
-                      if (r["range_m"], r["sun_elevation_deg"]) == (rng, elev)})
-        ax.plot([s[0] for s in sel], [s[1] for s in sel], "o-", ms=3, label=f"{rng:g} m, {elev:g} deg")
-    ax.set_yscale("log")
-    ax.set_xlabel("wavelength [nm]")
-    ax.set_ylabel("power for contrast T [W]")
-    ax.set_title(f"the design answer: contrast {rows[0]['threshold']:g}", fontsize=9)
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+
+def _crossing(powers: np.ndarray, rates: np.ndarray, target: float) -> float:
+    """The least power where the rate curve reaches ``target``, linear in
+    log power between grid points (powers ascending): nan if it never does,
+    the first power if it starts there."""
+    above = np.flatnonzero(rates >= target)
+    if not above.size:
+        return float("nan")
+    j = int(above[0])
+    if j == 0:
+        return float(powers[0])
+    r0, r1 = rates[j - 1], rates[j]
+    f = (target - r0) / (r1 - r0)
+    return float(np.exp(np.log(powers[j - 1]) + f * (np.log(powers[j]) - np.log(powers[j - 1]))))
+
+
+def power_for_rate(powers_w, hits, trials, target: float, confidence: float = 0.95) -> dict:
+    """The laser power at which the detection rate reaches ``target`` (the
+    design answer), and its interval from the number of trials: where the
+    rate, and the upper and lower ends of its Wilson interval at each
+    power, first reach the target (the upper end gives the low power).
+    ``bound``: ``ok``, ``below`` (already met at the lowest power: the
+    answer is at most that) or ``above`` (not met in the sweep)."""
+    order = np.argsort(np.asarray(powers_w, float))
+    p = np.asarray(powers_w, float)[order]
+    k, n = np.asarray(hits, float)[order], np.asarray(trials, float)[order]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rate = np.where(n > 0, k / n, np.nan)
+    ci = np.array([rate_interval(int(a), int(b), confidence) for a, b in zip(k, n)]).reshape(-1, 2)
+    best, low, high = _crossing(p, rate, target), _crossing(p, ci[:, 1], target), _crossing(p, ci[:, 0], target)
+    bound = "above" if not np.isfinite(best) else ("below" if best == p[0] else "ok")
+    return {"power_w": best, "power_low_w": low, "power_high_w": high, "bound": bound, "target_rate": target,
+            "confidence": confidence}

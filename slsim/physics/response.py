@@ -8,7 +8,7 @@ import numpy as np
 
 from slsim.config.models import Scene
 from slsim.physics import radiometry as rad
-from slsim.spectral import Curve, resolve_curve
+from slsim.spectral import Curve, resolve_curve, shifted_curve
 
 
 @dataclass(frozen=True)
@@ -25,7 +25,11 @@ class CameraResponse:
         return rad.electrons_per_joule(wl, self.quantum_efficiency(wl), self.filter(wl), self.lens(wl))
 
 
-def camera_response(scene: Scene) -> CameraResponse:
+def camera_response(scene: Scene, filter_shift_nm: float = 0.0) -> CameraResponse:
+    """The scene's camera chain; ``filter_shift_nm`` moves its band-pass
+    filter along the wavelength axis, keeping its shape (a filter made
+    for a laser line that much longer)."""
     cam = scene.camera
-    return CameraResponse(resolve_curve(cam.sensor.quantum_efficiency), resolve_curve(cam.filter),
+    return CameraResponse(resolve_curve(cam.sensor.quantum_efficiency),
+                          shifted_curve(resolve_curve(cam.filter), filter_shift_nm),
                           resolve_curve(cam.lens.transmission))

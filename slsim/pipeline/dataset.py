@@ -163,13 +163,15 @@ def frame_chunks(traverse, todo: list[int], workers: int) -> list[list[int]]:
 class FrameMaker:
     """Everything a frame needs, built once per process: the world builder
     (terrain and obstacle fields with their caches), one Mitsuba scene whose
-    geometry is swapped per segment, the rig."""
+    geometry is swapped per segment, the rig. ``retuned``: extra laser
+    lines the Mitsuba scene holds (:class:`~slsim.render.builder.RetunedLaser`,
+    for wavelength sweeps)."""
 
-    def __init__(self, scene: Scene, request: DatasetRequest):
+    def __init__(self, scene: Scene, request: DatasetRequest, retuned: tuple = ()):
         from slsim.rig import rig_pose
         from slsim.world import WorldBuilder
 
-        self.scene, self.request = scene, request
+        self.scene, self.request, self.retuned = scene, request, tuple(retuned)
         self.builder = WorldBuilder(scene)
         self.ground = self.builder.ground()
         self.rs = None
@@ -194,7 +196,7 @@ class FrameMaker:
                              segment_frames(self.scene.traverse, segment), self.request.motion_blur_s)
         world = self.builder.build(segment_stations(self.scene.traverse, segment), lit)
         if self.rs is None:
-            self.rs = RenderScene(self.scene, world)
+            self.rs = RenderScene(self.scene, world, self.retuned)
         else:
             self.rs.set_world(world)
         self.segment = segment

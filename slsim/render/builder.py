@@ -13,6 +13,14 @@ camera's pose, whose film SRF carries the group's spectrum (see
 * ambient groups: a ``batch`` sensor of fixed bands around the beams'
   epipolar rows (:mod:`slsim.render.bands`), independent of the dots.
 
+A scene may also hold *retuned* laser groups (:class:`RetunedLaser`, for
+wavelength sweeps): a projector's beams seen through sensors whose SRF
+holds another laser line (and a filter moved with it). A film's SRF is
+fixed when Mitsuba builds it -- updating ``film.band`` through
+``mi.traverse`` leaves the film sampling the old band -- so each line has
+its own sensors; the emitter is the projector's own (its spectrum is flat,
+the line lives in the SRF).
+
 Mitsuba's camera frame has +X to the image left and +Y up; slsim's camera
 frame has x right, y down: the sensor's to_world is built from slsim's
 axes with x and y negated. Mitsuba merges identical dicts into one object,
@@ -30,6 +38,7 @@ import numpy as np
 from slsim.config.models import Projector, Scene
 from slsim.physics import radiometry as rad
 from slsim.physics.optics import CameraModel
+from slsim.physics.response import camera_response
 from slsim.physics.sunlight import solar_spectra
 from slsim.products.passes import LEDS, SKY, SUN, projector_pass_name
 from slsim.render.bands import Bands, ambient_bands, band_rows
@@ -46,6 +55,29 @@ def _csv(values) -> str:
 
 def _irregular(wavelengths, values) -> dict:
     return {"type": "irregular", "wavelengths": _csv(wavelengths), "values": _csv(values)}
+
+
+#: Wavelengths [nm] a tabulated reflectance must reach in Mitsuba: every
+#: SRF slsim builds lies inside (silicon's 300-1200 nm, with room).
+SPECTRUM_SPAN_NM = (200.0, 2000.0)
+
+
+def mitsuba_curve_samples(curve) -> tuple[np.ndarray, np.ndarray]:
+    """(wavelengths, values) of ``curve`` for an ``irregular`` spectrum.
+    Mitsuba's is zero outside its samples; a curve that slsim extends
+    with its end values (``extrapolation: constant``, e.g. Sato et al.'s
+    321-689 nm Hapke albedos) gets those end values as samples at
+    :data:`SPECTRUM_SPAN_NM`, so a 905 nm laser sees the albedo slsim's
+    equations use, not a black surface."""
+    wl, values = np.asarray(curve.wavelengths_nm, float), np.asarray(curve.values, float)
+    if curve.metadata.get("extrapolation", "zero") == "zero":
+        return wl, values
+    lo, hi = SPECTRUM_SPAN_NM
+    if wl[0] > lo:
+        wl, values = np.concatenate([[lo], wl]), np.concatenate([[values[0]], values])
+    if wl[-1] < hi:
+        wl, values = np.concatenate([wl, [hi]]), np.concatenate([values, [values[-1]]])
+    return wl, values
 
 
 @dataclass(frozen=True)
@@ -117,6 +149,23 @@ def led_exponent(beam_angle_deg: float) -> float:
     return 0.0 if math.cos(half) <= 1e-9 else math.log(0.5) / math.log(math.cos(half))
 
 
+@dataclass(frozen=True)
+class RetunedLaser:
+    """Projector ``source``'s beams at another line: group ``group``,
+    ``projector`` (the source's settings at the new wavelength), seen
+    through the scene's filter moved by ``filter_shift_nm``."""
+
+    group: str
+    source: str
+    projector: Projector
+    filter_shift_nm: float = 0.0
+
+
+def retuned_group(source: str, wavelength_nm: float) -> str:
+    """The group name of projector group ``source`` retuned to ``wavelength_nm``."""
+    return f"{source}@{wavelength_nm:g}nm"
+
+
 @dataclass
 class Layout:
     """What a built scene holds, by light group (pass name)."""
@@ -138,14 +187,22 @@ class Layout:
     #: The film response of each group, (wavelengths_nm, SRF x light
     #: spectrum): the spectral weights of its signal (the PSF's band).
     film_band: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    #: Each ambient group's light spectrum on ``BROADBAND_NM`` (what its SRF
+    #: folds in with the camera response).
+    light_spectrum: dict[str, np.ndarray] = field(default_factory=dict)
+    #: Retuned laser groups (not in ``groups``: no frame renders them) and
+    #: the emitter each one lights with.
+    retuned: list[str] = field(default_factory=list)
+    emitter: dict[str, str] = field(default_factory=dict)
 
 
 class SceneDictBuilder:
     """Assemble the Mitsuba dict of ``scene`` at ``pose`` (see module doc)."""
 
     def __init__(self, scene: Scene, camera: CameraModel, grid: RenderGrid, pose: RigPose, dot_windows: bool,
-                 supersample: int = 1):
+                 supersample: int = 1, retuned: tuple[RetunedLaser, ...] = ()):
         self.scene, self.camera, self.grid, self.pose = scene, camera, grid, pose
+        self.retuned = tuple(retuned)
         self.dot_windows = dot_windows
         #: Dot windows render k x k sub-pixels per render pixel (the PSF stage's supersampling).
         self.supersample = supersample
@@ -162,28 +219,35 @@ class SceneDictBuilder:
             d[SUN] = {"type": "directional", "direction": (-sun_direction).tolist(),
                       "irradiance": {"type": "uniform", "value": 1.0}}
             lay.strength[SUN] = (f"{SUN}.irradiance.value", 1.0)
-            self._ambient_group(d, SUN, broadband_srf(scene, spectra.direct_normal(BROADBAND_NM)))
+            self._ambient_group(d, SUN, spectra.direct_normal(BROADBAND_NM))
             if spectra.diffuse_horizontal is not None:
                 # Isotropic sky: L = E_dh / pi. A distinct initial value keeps
                 # Mitsuba from merging it with the Sun's uniform spectrum.
                 d[SKY] = {"type": "constant", "radiance": {"type": "uniform", "value": 2.0}}
                 lay.strength[SKY] = (f"{SKY}.radiance.value", 1.0)
-                self._ambient_group(d, SKY, broadband_srf(scene, spectra.diffuse_horizontal(BROADBAND_NM) / math.pi))
+                self._ambient_group(d, SKY, spectra.diffuse_horizontal(BROADBAND_NM) / math.pi)
         for proj in scene.projectors:
             name = projector_pass_name(proj)
             d[name] = self._beams_dict(proj)
             self._laser_group(d, name, proj)
+        for r in self.retuned:
+            if r.source not in lay.groups or r.group in lay.groups or r.group in lay.retuned:
+                raise ValueError(f"retuned laser {r.group!r}: needs a projector group {r.source!r} and a new name")
+            self._laser_group(d, r.group, r.projector, camera_response(scene, r.filter_shift_nm), listed=False)
+            lay.emitter[r.group] = r.source
         if scene.leds is not None:
             d[LEDS], led_spectrum = self._leds_dict()
-            self._ambient_group(d, LEDS, broadband_srf(scene, led_spectrum))
+            self._ambient_group(d, LEDS, led_spectrum)
         for body in world.bodies:
             d[body.name] = self._mesh(body)
         return d, lay
 
     # ------------------------------------------------------------------ groups
-    def _ambient_group(self, d: dict, group: str, srf) -> None:
+    def _ambient_group(self, d: dict, group: str, light: np.ndarray) -> None:
         r, lay = self.scene.render, self.layout
+        srf = broadband_srf(self.scene, light)
         lay.film_band[group] = srf
+        lay.light_spectrum[group] = light
         lay.frame_sensor[group] = f"sensor_{group}_frame"
         d[lay.frame_sensor[group]] = self._frame_sensor(*srf, spp=r.sun_spp, sampler="independent")
         lay.window_sensor[group] = None
@@ -194,12 +258,15 @@ class SceneDictBuilder:
             d[sid] = self._band_batch(*srf)
         lay.groups.append(group)
 
-    def _laser_group(self, d: dict, group: str, proj: Projector) -> None:
+    def _laser_group(self, d: dict, group: str, proj: Projector, response=None, listed: bool = True) -> None:
         r, lay = self.scene.render, self.layout
-        srf = laser_srf(self.scene, proj)
+        srf = laser_srf(self.scene, proj, response)
         lay.film_band[group] = srf
-        # Projectors with the same laser line and beam count share their sensors.
-        key = f"line_{proj.wavelength_nm:g}nm_{proj.line_width_nm:g}nm".replace(".", "p")
+        # Projectors with the same laser line and beam count share their
+        # sensors (a retuned line's filter is its own).
+        key = f"line_{proj.wavelength_nm:g}nm_{proj.line_width_nm:g}nm".replace(".", "p").replace("-", "m")
+        if response is not None:
+            key += f"_{zlib.crc32(srf[1].tobytes()):08x}"
         lay.frame_sensor[group] = lay.window_sensor[group] = lay.band_sensor[group] = None
         if not self.dot_windows:
             lay.frame_sensor[group] = f"sensor_{key}_frame"
@@ -211,7 +278,7 @@ class SceneDictBuilder:
                 d[sid] = self._window_batch(*srf, slots=proj.beam_count, spp=r.laser_spp,
                                             tag=len(lay.window_slots))
             lay.window_slots[sid] = proj.beam_count
-        lay.groups.append(group)
+        (lay.groups if listed else lay.retuned).append(group)
 
     # ------------------------------------------------------------------ sensors
     def _film(self, wavelengths, srf, width: int, height: int) -> dict:
@@ -298,7 +365,7 @@ class SceneDictBuilder:
         params.update()
         albedo = body.albedo
         refl = ({"type": "uniform", "value": float(albedo)} if isinstance(albedo, (int, float)) else
-                _irregular(resolve_curve(albedo).wavelengths_nm, resolve_curve(albedo).values))
+                _irregular(*mitsuba_curve_samples(resolve_curve(albedo))))
         bsdf = {"type": "slsim_photometric", "model": body.material, "reflectance": refl}
         if body.material == "hapke":
             bsdf.update({f"hapke_{k}": v for k, v in asdict(self.scene.terrain.surface.hapke_parameters).items()})

@@ -74,7 +74,7 @@ def laser_tiles(rs: RenderScene, group: str, centres: np.ndarray, spp: int | Non
         flat = points.reshape(-1, 3)
         phases = (surface_phases(flat, rs.speckle_cell_m, speckle.seed)
                   + path_phases(flat, rs.pose.projector_position_m, rs.pose.camera_position_m,
-                                rs.projectors[group].wavelength_nm)).reshape(points.shape[:3])
+                                rs.projector(group).wavelength_nm)).reshape(points.shape[:3])
     for j, ((x0, y0, ry0, fine), mask) in enumerate(zip(rendered, masks)):
         fine = np.where(mask, fine, 0.0)
         if rs.psf is None:
@@ -90,6 +90,40 @@ def laser_tiles(rs: RenderScene, group: str, centres: np.ndarray, spp: int | Non
         tile = grid.to_output_rows(tile, rry0, oy0, rows)
         out.append((rx0, oy0, tile * window_of(rs.falloff, rx0, oy0, tile.shape[1], rows)))
     return out
+
+
+def pass_seeds(rs: RenderScene, group: str, seed: int) -> tuple[int, int]:
+    """(frame, refinement) Mitsuba seeds of ``group``'s pass for a run
+    ``seed``; a retuned laser takes its projector's, so a wavelength sweep
+    keeps the same Monte Carlo samples along its axis."""
+    source = rs.layout.emitter.get(group, group)
+    gi = rs.groups.index(source)
+    return _pass_seed(seed, gi), _pass_seed(seed, gi, 1)
+
+
+def laser_pass(rs: RenderScene, group: str, dots: DotTruth, spp: int | None, seeds: tuple[int, int],
+               quality: str | None = None, distort: bool = True
+               ) -> tuple[np.ndarray, list[tuple[int, int, int, np.ndarray]] | None]:
+    """One laser group's pass (a projector, or a retuned one lit by its
+    projector's beams, with that projector's ``dots``): windows on the
+    dots, or the full frame (see :func:`render_passes`); returns the image
+    and its per-dot tiles (None without windows). ``seeds``: (frame,
+    refinement), as :func:`pass_seeds`."""
+    frame_seed, refine_seed = seeds
+    if rs.sensor(group, "frame") is not None:
+        img = rs.render_group(group, spp=spp, seed=frame_seed, quality=quality)
+    else:
+        img = np.zeros((rs.height, rs.width), np.float32)
+    tiles = None
+    ks = window_dots(rs, group, dots) if rs.dot_windows else np.zeros(0, int)
+    if len(ks):
+        pieces = laser_tiles(rs, group, dots.pinhole_uv[ks], spp, refine_seed, quality)
+        tiles = [(int(k), *t) for k, t in zip(ks, pieces)]
+        for x0, y0, tile in pieces:
+            add_tile(img, tile, x0, y0)
+    if rs.psf is not None and not rs.dot_windows:
+        img = rs.psf.blur_frame(group, img, ambient=False)
+    return (apply_distortion(img, rs.camera) if distort else img), tiles
 
 
 def render_passes(rs: RenderScene, spp: int | None = None, seed: int | None = None,
@@ -123,22 +157,19 @@ def render_passes(rs: RenderScene, spp: int | None = None, seed: int | None = No
         if progress:
             progress(group)
         frame_seed, refine_seed = _pass_seed(seed, gi), _pass_seed(seed, gi, 1)
+        if group in rs.projectors:
+            out.images[group], tiles = laser_pass(rs, group, out.dots[group], spp, (frame_seed, refine_seed),
+                                                  quality, distort)
+            if tiles is not None:
+                out.dot_tiles[group] = tiles
+            continue
         if rs.sensor(group, "frame") is not None:
             img = rs.render_group(group, spp=spp, seed=frame_seed, quality=quality)
         else:
             img = np.zeros((rs.height, rs.width), np.float32)
-        laser = group in rs.projectors
-        if laser:
-            ks = window_dots(rs, group, out.dots[group]) if rs.dot_windows else np.zeros(0, int)
-            if len(ks):
-                tiles = laser_tiles(rs, group, out.dots[group].pinhole_uv[ks], spp, refine_seed, quality)
-                out.dot_tiles[group] = [(int(k), *t) for k, t in zip(ks, tiles)]
-                for x0, y0, tile in tiles:
-                    add_tile(img, tile, x0, y0)
-        else:
-            for x0, y0, tile in rs.render_bands(group, spp=spp, seed=refine_seed, quality=quality):
-                paste(img, tile, x0, y0)
-        if rs.psf is not None and not (laser and rs.dot_windows):
-            img = rs.psf.blur_frame(group, img, ambient=not laser)
+        for x0, y0, tile in rs.render_bands(group, spp=spp, seed=refine_seed, quality=quality):
+            paste(img, tile, x0, y0)
+        if rs.psf is not None:
+            img = rs.psf.blur_frame(group, img, ambient=True)
         out.images[group] = apply_distortion(img, rs.camera) if distort else img
     return out

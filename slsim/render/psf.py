@@ -63,8 +63,10 @@ class PsfStage:
     speckle_contrast: float = 1.0
 
     @classmethod
-    def for_scene(cls, scene: Scene, camera: CameraModel, film_band: dict) -> "PsfStage | None":
-        """The stage of ``scene`` (None when ``camera.psf`` is off)."""
+    def for_scene(cls, scene: Scene, camera: CameraModel, film_band: dict,
+                  retuned: dict | None = None) -> "PsfStage | None":
+        """The stage of ``scene`` (None when ``camera.psf`` is off);
+        ``retuned`` maps retuned laser groups to their projectors."""
         cfg = scene.camera.psf
         if cfg is None or not cfg.active:
             return None
@@ -73,8 +75,7 @@ class PsfStage:
         stage = cls(camera, psfs, cfg.supersample, cfg.energy_tolerance)
         if scene.camera.speckle is not None:
             stage.speckle_contrast = scene.camera.speckle.contrast
-            for p in scene.projectors:
-                g = projector_pass_name(p)
+            for g, p in [(projector_pass_name(p), p) for p in scene.projectors] + list((retuned or {}).items()):
                 stage.speckle_wavelength_nm[g] = p.wavelength_nm
                 stage.speckle_psfs[g] = OpticalPsf(camera.f_number, (), (), cfg.gaussian_sigma_m)
         return stage

@@ -106,14 +106,21 @@ def cast_down(render_scene, points_m: np.ndarray, up: np.ndarray, above_m: float
     return np.where(hit, above_m - t, np.nan), surface
 
 
-def cast_pixels(render_scene) -> tuple[np.ndarray, np.ndarray]:
+def cast_pixels(render_scene, rows=None, cols=None) -> tuple[np.ndarray, np.ndarray]:
     """Per-pixel truth at the scene's current pose, by one ray through each
     pixel centre of the (distorted) image: (depth [m], (H, W) float32 --
     the camera-frame z of the first surface seen, NaN where the ray meets
-    nothing; names of the objects seen, (H, W), "" for none)."""
+    nothing; names of the objects seen, (H, W), "" for none). ``rows`` and
+    ``cols`` (integer index arrays, broadcast together) cast only those
+    pixels and return arrays of their shape."""
     rs = render_scene
     camera = rs.camera
     u, v = camera.pixel_centres()
+    shape = (camera.height_px, camera.width_px)
+    if rows is not None or cols is not None:
+        r, c = np.broadcast_arrays(np.asarray(rows if rows is not None else np.arange(shape[0])[:, None]),
+                                   np.asarray(cols if cols is not None else np.arange(shape[1])[None, :]))
+        u, v, shape = u[r, c], v[r, c], r.shape
     pinhole = camera.undistort(np.stack([u, v], axis=-1).reshape(-1, 2))
     x, y = camera.normalised(pinhole[:, 0], pinhole[:, 1])
     along = np.column_stack([x, y, np.ones_like(x)])
@@ -122,7 +129,7 @@ def cast_pixels(render_scene) -> tuple[np.ndarray, np.ndarray]:
     origins = np.broadcast_to(rs.pose.camera_position_m, directions.shape)
     hit, t, names = _intersect(rs, np.ascontiguousarray(origins), directions)
     depth = np.where(hit, t / norm, np.nan).astype(np.float32)
-    return depth.reshape(camera.height_px, camera.width_px), names.reshape(camera.height_px, camera.width_px)
+    return depth.reshape(shape), names.reshape(shape)
 
 
 def window_surface_points(render_scene, windows: list[tuple[int, int]], shape: tuple[int, int], k: int) -> np.ndarray:

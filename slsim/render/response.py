@@ -20,21 +20,25 @@ import numpy as np
 
 from slsim.config.models import Projector, Scene
 from slsim.physics import radiometry as rad
-from slsim.physics.response import camera_response
+from slsim.physics.response import CameraResponse, camera_response
 
 #: Broadband SRF grid [nm] (silicon responds 300-1150 nm).
 BROADBAND_NM = np.arange(300.0, 1200.0 + 0.5, 1.0)
 
 
-def broadband_srf(scene: Scene, light_spectrum: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def broadband_srf(scene: Scene, light_spectrum: np.ndarray | None = None,
+                  response: CameraResponse | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(wavelengths_nm, SRF x light spectrum) on :data:`BROADBAND_NM` for
-    the Sun, sky and LED passes; ``light_spectrum`` is sampled on that grid."""
-    srf = camera_response(scene).electrons_per_joule(BROADBAND_NM)
+    the Sun, sky and LED passes; ``light_spectrum`` is sampled on that grid.
+    ``response`` replaces the scene's camera chain (a moved filter)."""
+    srf = (response or camera_response(scene)).electrons_per_joule(BROADBAND_NM)
     return BROADBAND_NM, srf if light_spectrum is None else srf * light_spectrum
 
 
-def laser_srf(scene: Scene, projector: Projector) -> tuple[np.ndarray, np.ndarray]:
-    """(wavelengths_nm, SRF x g(lambda) [e- J^-1 nm^-1]) for a laser pass."""
+def laser_srf(scene: Scene, projector: Projector, response: CameraResponse | None = None
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """(wavelengths_nm, SRF x g(lambda) [e- J^-1 nm^-1]) for a laser pass;
+    ``response`` as in :func:`broadband_srf`."""
     wl = rad.line_grid_nm(projector.wavelength_nm, projector.line_width_nm, samples=161)
     g = rad.gaussian_line_shape_per_nm(wl, projector.wavelength_nm, projector.line_width_nm)
-    return wl, camera_response(scene).electrons_per_joule(wl) * g
+    return wl, (response or camera_response(scene)).electrons_per_joule(wl) * g

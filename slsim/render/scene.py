@@ -26,6 +26,7 @@ aperture really collects.
 
 from __future__ import annotations
 
+import contextlib
 import math
 from dataclasses import replace
 
@@ -36,11 +37,38 @@ from slsim.interrupts import native_section
 from slsim.physics.optics import CameraModel
 from slsim.physics.sunlight import sun_direction
 from slsim.products.passes import LEDS, SKY, SUN, projector_pass_name
-from slsim.render.builder import SceneDictBuilder, beam_state, led_frame, sensor_to_world
+from slsim.render.builder import RetunedLaser, SceneDictBuilder, beam_state, led_frame, sensor_to_world
 from slsim.render.film import RenderGrid, window_of
 from slsim.render.psf import PsfStage
 from slsim.rig import RigPose, rig_pose
 from slsim.world import WorldModel
+
+
+@contextlib.contextmanager
+def _evaluated_calls(on: bool):
+    """Dr.Jit's evaluated (not symbolic) virtual calls while ``on``.
+
+    A batch sensor calls its children through a virtual call, and Dr.Jit
+    records a symbolic call for *every* registered sensor, used or not. A
+    scene holding retuned laser lines has a dozen sensors per line, so at
+    8 lines each batch render cost 0.33 s instead of 0.09 s (1292 x 964
+    lunar scene, 11 windows); evaluated calls visit only the children
+    used: 0.17 s, the same images to 1e-6. Calls nested in the
+    integrator's loops stay symbolic (Dr.Jit says so at warning level,
+    silenced here)."""
+    if not on:
+        yield
+        return
+    import drjit as dr
+
+    level = dr.log_level()
+    dr.set_flag(dr.JitFlag.SymbolicCalls, False)
+    dr.set_log_level(dr.LogLevel.Error)
+    try:
+        yield
+    finally:
+        dr.set_flag(dr.JitFlag.SymbolicCalls, True)
+        dr.set_log_level(level)
 
 
 class RenderScene:
@@ -52,14 +80,14 @@ class RenderScene:
     built and never changes.
     """
 
-    def __init__(self, scene: Scene, world: WorldModel):
+    def __init__(self, scene: Scene, world: WorldModel, retuned: tuple[RetunedLaser, ...] = ()):
         from slsim.render.variant import ensure_variant
 
         self.variant = ensure_variant()
         with native_section():  # plugins registered, the scene loaded: not cut by an interrupt
-            self._build(scene, world)
+            self._build(scene, world, tuple(retuned))
 
-    def _build(self, scene: Scene, world: WorldModel) -> None:
+    def _build(self, scene: Scene, world: WorldModel, retuned: tuple[RetunedLaser, ...]) -> None:
         from slsim.render.plugins import register
 
         register()
@@ -84,12 +112,15 @@ class RenderScene:
         self.pose = rig_pose(scene.rig)
         self.sun_direction_rover = sun_direction(scene.environment.sun)
         self.projectors = {projector_pass_name(p): p for p in scene.projectors}
+        #: Retuned laser groups (:class:`~slsim.render.builder.RetunedLaser`) by name.
+        self.retuned = {r.group: r for r in retuned}
         self._adopt(world)
         d, self.layout = SceneDictBuilder(scene, self.camera, self.grid, self.pose, self.dot_windows,
-                                          self.supersample).build(world, self.sun_direction_rover)
+                                          self.supersample, retuned).build(world, self.sun_direction_rover)
         self.groups = self.layout.groups
         #: The optics' PSF per pass (None: pinhole images).
-        self.psf = PsfStage.for_scene(scene, self.camera, self.layout.film_band)
+        self.psf = PsfStage.for_scene(scene, self.camera, self.layout.film_band,
+                                      {g: r.projector for g, r in self.retuned.items()})
         #: Size of the surface cells that carry one speckle phase [m]
         #: (``camera.speckle.cell_um``, or half a fine pixel's footprint at
         #: the slant range).
@@ -102,6 +133,8 @@ class RenderScene:
         self.world_names = [b.name for b in world.bodies]
         self.params = mi.traverse(self.scene)
         self._sensors = {sen.id(): sen for sen in self.scene.sensors()}
+        #: Batch sensors (dot windows, ambient bands): they call their children.
+        self._batch_ids = set(self.layout.window_slots) | {b for b in self.layout.band_sensor.values() if b}
         self._emitters = {e.id(): e for e in self.scene.emitters()}
         # Camera rays that escape the scene see the sky only in the sky pass:
         # every other pass hides directly visible emitters.
@@ -169,6 +202,11 @@ class RenderScene:
         sid = table.get(group)
         return None if sid is None else self._sensors[sid]
 
+    def projector(self, group: str):
+        """The projector settings a laser group renders with (a retuned
+        group's: its source at the new line)."""
+        return self.retuned[group].projector if group in self.retuned else self.projectors[group]
+
     def lit(self, group: str) -> bool:
         """Whether some frame of the scene lights ``group`` (an enabled
         projector, enabled LEDs, the Sun and sky)."""
@@ -230,14 +268,15 @@ class RenderScene:
         self.params.update()
 
     def _activate(self, group: str) -> None:
-        if self._active == group:
+        source = self.layout.emitter.get(group, group)  # a retuned laser lights with its projector
+        if self._active == source:
             return
         for g in self.groups:
-            self.params[f"{g}.sampling_weight"] = 1.0 if g == group else 0.0
+            self.params[f"{g}.sampling_weight"] = 1.0 if g == source else 0.0
         for g, (key, on) in self.layout.strength.items():
-            self.params[key] = on if g == group else 0.0
+            self.params[key] = on if g == source else 0.0
         self.params.update()
-        self._active = group
+        self._active = source
 
     # ------------------------------------------------------------------ rendering
     def _render(self, sensor, group: str, spp: int, seed: int, quality: str | None) -> np.ndarray:
@@ -245,7 +284,8 @@ class RenderScene:
         import mitsuba as mi
 
         self._activate(group)
-        with native_section():  # the kernel traces slsim's Python plugins
+        evaluated = bool(self.retuned) and sensor.id() in self._batch_ids
+        with native_section(), _evaluated_calls(evaluated):  # the kernel traces slsim's Python plugins
             img = mi.render(self.scene, sensor=sensor, integrator=self.integrator(group, quality), spp=spp,
                             seed=seed)
             img = np.array(img, dtype=np.float32)
@@ -254,7 +294,7 @@ class RenderScene:
     def render_group(self, group: str, spp: int | None = None, seed: int = 0,
                      quality: str | None = None) -> np.ndarray:
         """Render one light group over the full frame; e-/s per pixel, (H, W) float32."""
-        if group not in self.groups:
+        if group not in self.groups and group not in self.retuned:
             raise KeyError(f"no light group {group!r}; this scene has {', '.join(self.groups)}")
         sensor = self.sensor(group, "frame")
         if sensor is None:
@@ -263,7 +303,8 @@ class RenderScene:
         if spp is None:
             r = self.cfg.render
             full = (quality or r.quality) == "full"
-            spp = r.laser_spp if group in self.projectors else (r.full_spp if full else r.sun_spp)
+            laser = group in self.projectors or group in self.retuned
+            spp = r.laser_spp if laser else (r.full_spp if full else r.sun_spp)
         img = self._render(sensor, group, spp, seed, quality)
         return self.grid.to_output_rows(img, 0, 0, self.height) * self.falloff
 

@@ -12,6 +12,7 @@ from slsim.spectral.registry import (
     constant_curve,
     load_curve,
     resolve_curve,
+    shifted_curve,
     spectra_dir,
 )
 
@@ -22,5 +23,6 @@ __all__ = [
     "constant_curve",
     "load_curve",
     "resolve_curve",
+    "shifted_curve",
     "spectra_dir",
 ]

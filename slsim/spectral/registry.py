@@ -93,6 +93,17 @@ def make_sd(wavelengths_nm, values, name: str, extrapolation: str):
     )
 
 
+def shifted_curve(curve: Curve, shift_nm: float) -> Curve:
+    """``curve`` moved by ``shift_nm`` along the wavelength axis, same
+    shape (a band-pass filter bought for another laser line)."""
+    if not shift_nm:
+        return curve
+    extrapolation = curve.metadata.get("extrapolation", "zero")
+    sd = make_sd(curve.wavelengths_nm + shift_nm, curve.values, f"{curve.name}+{shift_nm:g}nm",
+                 "zero" if extrapolation == "zero" else "constant")
+    return Curve(sd.name, sd, {**curve.metadata, "method": f"{curve.name} moved by {shift_nm:g} nm"})
+
+
 def constant_curve(value: float, name: str | None = None, units: str = "1") -> Curve:
     """A spectrally flat curve (e.g. a grey albedo given as a number)."""
     name = name or f"constant {value:g}"

@@ -1,0 +1,296 @@
+"""``slsim sweep --rendered``: the detector in the loop, against exposures
+of whole frames, renders at the new line, Eq. 1's linearity and closed
+form, and the binomial law of the design answer's interval."""
+
+import csv
+import json
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+from support import ROOT, load, with_overrides
+
+from slsim.design.sweep import SweepGrid, power_for_rate
+
+
+# ---------------------------------------------------------------------- no render
+def test_a_band_of_rows_keyed_by_its_first_pixel_is_exposed_as_in_the_whole_frame():
+    """Exposing only the detector's rows must give the bytes those rows get
+    in the whole frame: keyed shot and read noise (inversion and PTRS
+    pixels both), PRNU, DSNU and hot pixels."""
+    from slsim.camera.chain import DetectorModel, expose, fixed_pattern
+    from slsim.camera.noise import NoiseKey
+
+    scene = with_overrides(load("bumper_day_1p2m").model_dump(), {
+        "camera.detector.prnu": 0.01, "camera.detector.dsnu": 0.2, "camera.detector.hot_pixel_fraction": 1e-3})
+    model = DetectorModel.from_scene(scene)
+    h, w = 96, 130
+    rate = np.random.default_rng(3).uniform(0, 4e5, (h, w)) * (np.arange(w) % 3 == 0)  # zeros, small and large means
+    pattern = fixed_pattern(model, (h, w))
+    whole = expose(rate, 1e-3, model, NoiseKey(11, 0), pattern)
+    for y0, y1 in ((0, 10), (38, 61), (90, 96)):
+        band = expose(rate[y0:y1], 1e-3, model, NoiseKey(11, 0, y0 * w), pattern.rows(y0, y1))
+        assert np.array_equal(band.dn, whole.dn[y0:y1])
+    other = expose(rate[38:61], 1e-3, model, NoiseKey(11, 0, 0), pattern.rows(38, 61))
+    assert not np.array_equal(other.dn, whole.dn[38:61])  # the offset is what lines them up
+    with pytest.raises(ValueError, match="even"):
+        NoiseKey(1, 0, 3)
+
+
+def test_the_design_answers_interval_covers_the_true_power_as_often_as_it_claims():
+    """Detection counts drawn from a known logistic rate curve (n = 40 dots
+    per power): the power where the rate reaches 0.9 lies inside the
+    reported 95 % interval in at least ~90 % of 300 draws (a statistical
+    property of the Wilson interval; grid interpolation widens it a
+    little), and the point estimate is unbiased to 15 %."""
+    powers = np.geomspace(1e-3, 1.0, 16)
+    p50, slope = 0.02, 2.5
+    rate = 1 / (1 + (p50 / powers) ** slope)
+    truth = p50 * 9 ** (1 / slope)  # rate(truth) = 0.9
+    rng = np.random.default_rng(0)
+    inside, estimates = 0, []
+    for _ in range(300):
+        hits = rng.binomial(40, rate)
+        a = power_for_rate(powers, hits, [40] * len(powers), 0.9)
+        inside += bool(a["power_low_w"] <= truth <= (a["power_high_w"] if np.isfinite(a["power_high_w"]) else 1e9))
+        estimates.append(a["power_w"])
+    assert inside / 300 >= 0.88
+    assert np.nanmedian(estimates) == pytest.approx(truth, rel=0.15)
+    assert power_for_rate(powers, [40] * 16, [40] * 16, 0.9)["bound"] == "below"
+    assert power_for_rate(powers, [0] * 16, [40] * 16, 0.9)["bound"] == "above"
+
+
+# ---------------------------------------------------------------------- rendered
+def _small(scene_kit, name="bumper_day_1p2m", **overrides):
+    """A half-size sensor with the real field of view (dots 10 px apart),
+    a 2-frame traverse."""
+    scene = scene_kit.small(load(name), 646, 482)
+    raw = scene.model_dump()
+    raw["render"]["window_spp"] = 64
+    return with_overrides(raw, overrides) if overrides else type(scene).model_validate(raw)
+
+
+@pytest.mark.render
+def test_a_retuned_laser_renders_as_a_scene_built_at_that_line(renderer, scene_kit):
+    """The retuned 800 nm sensors of a 660 nm scene give the pass of a
+    scene built with its laser at 800 nm (no filter, so the light passes),
+    with the same Monte Carlo seeds: the same numbers to float rounding."""
+    from slsim.render.builder import RetunedLaser, retuned_group
+    from slsim.render.passes import laser_pass, pass_seeds, render_passes
+    from slsim.render.scene import RenderScene
+    from slsim.world import build_world
+
+    scene = _small(scene_kit, **{"camera.filter": 1.0})
+    proj = scene.projectors[0]
+    group = "laser_" + proj.name
+    rg = retuned_group(group, 800.0)
+    world = build_world(scene)
+    rs = RenderScene(scene, world, (RetunedLaser(rg, group, proj.model_copy(update={"wavelength_nm": 800.0})),))
+    passes = render_passes(rs, seed=3, only_lit=True)
+    retuned, _ = laser_pass(rs, rg, passes.dots[group], None, pass_seeds(rs, rg, 3))
+    at_800 = with_overrides(scene.model_dump(), {"projectors": [dict(proj.model_dump(), wavelength_nm=800.0)]})
+    fresh = render_passes(RenderScene(at_800, world), seed=3, only_lit=True).images[group]
+    assert retuned.sum() > 0.2 * passes.images[group].sum()
+    assert np.allclose(retuned, fresh, rtol=1e-4, atol=1e-3 * fresh.max())
+
+
+@pytest.mark.render
+@pytest.mark.parametrize("name, tolerance", [("bumper_day_1p2m", 0.01), ("lunar_polar_day", 0.03)])
+def test_refolded_ambient_passes_match_passes_rendered_at_the_new_line(renderer, scene_kit, monkeypatch, name,
+                                                                         tolerance):
+    """The Sun (and sky) passes refolded from 660 to 800 nm against the same
+    passes rendered with the filter moved to 800 nm: exact in law for the
+    Lambertian bumper terrain and rocks (median error at the level of
+    Monte Carlo noise), within a few per cent for Hapke regolith, whose
+    reflectance is refolded at the scene's nominal geometry."""
+    import slsim.render.response as response
+    from slsim.physics.response import camera_response
+    from slsim.pipeline.refold import refold, refold_factors, surface_spectra
+    from slsim.render.raycast import cast_pixels
+    from slsim.render.scene import RenderScene
+    from slsim.world import build_world
+
+    scene = _small(scene_kit, name)
+    world = build_world(scene)
+    rs = RenderScene(scene, world)
+    spectra = surface_spectra(scene, rs.world.bodies)
+    index = spectra.index_map(cast_pixels(rs)[1])
+    ambient = [g for g in rs.groups if g in rs.layout.light_spectrum]
+    base = {g: rs.render_group(g, seed=5) for g in ambient}
+    monkeypatch.setattr(response, "camera_response", lambda s: camera_response(s, 140.0))
+    moved = RenderScene(scene, world)
+    for g in ambient:
+        exact = moved.render_group(g, seed=5)
+        folded = refold(base[g], index, refold_factors(scene, rs.layout.light_spectrum[g], spectra, 140.0))
+        lit = exact > 0.05 * np.percentile(exact, 99)
+        err = np.abs(folded[lit] / exact[lit] - 1)
+        assert np.median(err) < tolerance, (g, np.median(err))
+        assert folded[lit].sum() / exact[lit].sum() == pytest.approx(1.0, abs=tolerance)
+
+
+@pytest.fixture(scope="module")
+def small_sweep(scene_kit):
+    pytest.importorskip("mitsuba")
+    from slsim.pipeline.rendered_sweep import RenderedSweep, RenderedSweepRequest
+
+    scene = _small(scene_kit)
+    grid = SweepGrid((0.01, 0.03, 0.1), (660.0, 760.0))
+    sweep = RenderedSweep(scene, grid, RenderedSweepRequest(frames=2, seed=4))
+    records = [sweep.score_frame(i) for i in range(2)]
+    for r in records:
+        sweep.add(r)
+    return scene, grid, sweep, records
+
+
+@pytest.mark.render
+@pytest.mark.slow
+def test_rendered_contrast_is_linear_in_power_and_near_eq_1(small_sweep):
+    """The measured contrast's C - 1 is exactly proportional to the power
+    (passes are linear in it). Against the closed form: the closed form
+    takes the dot's peak irradiance on a flat plane, while a pixel of this
+    half-size sensor sees 3.2 mm of ground against the beam's 1.5 mm waist,
+    through the f/5.6 PSF, so the rendered peak pixel holds a fraction of
+    it (0.25-1.2 allowed); that fraction is geometry and hardly changes
+    with the line, so the ratio between 760 and 660 nm -- QE, albedo, the
+    Sun's spectrum, the tracking filter -- must match the closed form's to
+    10 %."""
+    from slsim.design.sweep import analytic_sweep
+
+    scene, grid, sweep, _ = small_sweep
+    analytic = {(r["wavelength_nm"], r["laser_power_w"]): r["contrast_ratio"] for r in analytic_sweep(scene, grid)}
+    measured = {}
+    for lam in grid.wavelengths_nm:
+        c = np.array([sweep.scores[(lam, p)].contrasts for p in grid.powers_w])
+        finite = np.isfinite(c).all(axis=0)
+        assert finite.sum() >= 10
+        k = (c[:, finite] - 1) / np.array(grid.powers_w)[:, None]
+        assert np.allclose(k, k[0], rtol=1e-9)
+        measured[lam] = np.median(c[0, finite]) - 1
+        ratio = measured[lam] / (analytic[(lam, grid.powers_w[0])] - 1)
+        assert 0.25 < ratio < 1.2, (lam, ratio)
+    p0 = grid.powers_w[0]
+    expected = (analytic[(760.0, p0)] - 1) / (analytic[(660.0, p0)] - 1)
+    assert measured[760.0] / measured[660.0] == pytest.approx(expected, rel=0.1)
+
+
+@pytest.mark.render
+@pytest.mark.slow
+def test_more_power_finds_more_dots(small_sweep):
+    scene, grid, sweep, records = small_sweep
+    rows = sweep.scores
+    assert rows[(660.0, 0.1)].matched >= rows[(660.0, 0.01)].matched
+    assert rows[(660.0, 0.1)].matched > 0
+
+
+def test_each_powers_frame_is_the_whole_frames_exposure_and_shares_its_noise():
+    """A frame's powers are exposed as the detector's rows without the
+    laser, plus the columns the laser lights for every power in one keyed
+    call: each must be the bytes of that power's whole-frame exposure --
+    dots blooming along their columns at 30 W included, and the slow path
+    taken when a pixel outside the rows could bloom into them -- and two
+    powers the same bytes wherever the laser adds no light."""
+    from slsim.camera.chain import DetectorModel, expose, fixed_pattern
+    from slsim.camera.frames import LASER_ON
+    from slsim.camera.noise import NoiseKey
+    from slsim.perception import DetectorParams, calibration_from_scene
+    from slsim.pipeline.rendered_sweep import FrameSweep
+
+    scene = with_overrides(load("bumper_day_1p2m").model_dump(), {
+        "camera.detector.prnu": 0.01, "camera.detector.dsnu": 0.1})
+    model = DetectorModel.from_scene(scene)
+    cal = calibration_from_scene(scene)
+    h, w = cal.height_px, cal.width_px
+    rng = np.random.default_rng(1)
+    ambient = rng.uniform(1e4, 5e4, (h, w))
+    laser = np.zeros((h, w))
+    for x, y in cal.expected_px:
+        laser[int(y) - 2:int(y) + 3, int(x) - 2:int(x) + 3] = rng.uniform(1e5, 1e6, (5, 5))
+    ambient[10, 10] = 5e6  # far outside the rows: blooms at any power at this shutter
+    pattern = fixed_pattern(model, (h, w))
+    y0, y1 = 470, 498
+    t = 2e-3
+    for bright in (False, True):
+        a = ambient if bright else np.where(ambient > 1e6, 1e4, ambient)
+        fs = FrameSweep(model, pattern, cal, DetectorParams(), (y0, y1), a[y0:y1], laser[y0:y1], t,
+                        (float(laser[:y0].max()), float(max(a[:y0].max(), a[y1:].max()))), lambda: (a, laser), 9)
+        got = {p: f[y0:y1].copy() for p, f in fs.frames([0.01, 0.03, 0.1, 30.0])}  # 30 W: the dots bloom
+        for p, rows in got.items():
+            whole = expose(a + p * laser, t, model, NoiseKey(9, LASER_ON), pattern).dn
+            assert np.array_equal(rows, whole[y0:y1]), (bright, p)
+        dark = laser[y0:y1] == 0
+        assert np.array_equal(got[0.01][dark], got[0.1][dark]) and (got[0.1][~dark] >= got[0.01][~dark]).all()
+
+
+@pytest.mark.render
+@pytest.mark.slow
+def test_a_rendered_sweep_is_the_same_bytes_twice(small_sweep):
+    from slsim.pipeline.rendered_sweep import RenderedSweep
+
+    scene, grid, sweep, records = small_sweep
+    again = RenderedSweep(scene, grid, sweep.request).score_frame(1)
+    assert json.dumps(again) == json.dumps(records[1])
+
+
+def _slsim(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "slsim.cli", *args], capture_output=True, text=True, cwd=cwd)
+
+
+@pytest.mark.render
+@pytest.mark.slow
+def test_cli_rendered_sweep_writes_scores_and_resumes_from_its_frames(tmp_path, scene_kit):
+    """``--rendered --frames 1`` adds the measured contrast, detection and
+    false-alarm columns and rendered.png; a re-run finds the finished
+    frames (here marked by hand) and renders nothing again; bad rendered
+    options exit 2 with one line."""
+    scene = _small(scene_kit)
+    path = tmp_path / "small.yaml"
+    path.write_text(yaml.safe_dump(scene.model_dump(mode="json")))
+    args = ["sweep", str(path), "--laser-power-w", "0.01:0.1:2", "--wavelength-nm", "660:760:2", "--rendered",
+            "--frames", "1"]
+    r = _slsim(*args, "-o", "out", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    rows = list(csv.DictReader((tmp_path / "out" / "sweep.csv").open()))
+    assert len(rows) == 4 and all(row["detection_rate"] != "" for row in rows)
+    assert {"measured_contrast_median", "false_alarms_per_frame", "detection_rate_low"} <= set(rows[0])
+    assert (tmp_path / "out" / "rendered.png").stat().st_size > 10_000
+    assert "rendered (1 frames each)" in r.stdout
+    # resume: a checkpoint of this sweep is used as it is
+    frames = tmp_path / "out" / "frames"
+    record = json.loads((frames / "task00_frame0000.json").read_text())
+    for point in record:
+        point.update(truth=1000, matched=999)
+    (frames / "task00_frame0000.json").write_text(json.dumps(record))
+    shutil.copytree(frames, tmp_path / ".again.sweep-frames")
+    r2 = _slsim(*args, "-o", "again", cwd=tmp_path)
+    assert r2.returncode == 0, r2.stderr
+    again = list(csv.DictReader((tmp_path / "again" / "sweep.csv").open()))
+    assert {row["dots_seen"] for row in again} == {"1000"}
+    assert not (tmp_path / ".again.sweep-frames").exists()
+    bad = _slsim("sweep", str(path), "--laser-power-w", "0.01", "--wavelength-nm", "660", "--rendered",
+                 "--range-m", "1:2:2", "-o", "bad", cwd=tmp_path)
+    assert bad.returncode == 2 and bad.stderr.startswith("slsim: error: --range-m")
+    assert "Traceback" not in bad.stderr and not (tmp_path / "bad").exists()
+
+
+def test_the_sun_models_side_by_side_differ_only_in_their_sun():
+    """``--suns lunar,terrestrial``: the same rig under an airless Sun and
+    under a clear sky, at the scene's elevation; the atmosphere takes more
+    of the beam than its sky gives back, so the Sun light at the dot is
+    less on Earth at every line."""
+    from slsim.design.sweep import analytic_sweep, sun_variant
+
+    scene = load("bumper_day_1p2m")
+    lunar, earth = sun_variant(scene, "lunar"), sun_variant(scene, "terrestrial")
+    assert lunar.environment.body == "moon" and earth.environment.sun.spectrum == "spectrl2"
+    assert lunar.environment.sun.elevation_deg == earth.environment.sun.elevation_deg == 50
+    rows = analytic_sweep(scene, SweepGrid((0.05,), (450.0, 900.0), filter_mode="track"),
+                          suns=("lunar", "terrestrial"))
+    sun = {(r["sun"], r["wavelength_nm"]): r["sun_rate_e_per_s"] for r in rows}
+    for lam in (450.0, 900.0):
+        assert 0.5 * sun[("lunar", lam)] < sun[("terrestrial", lam)] < sun[("lunar", lam)]
+    with pytest.raises(ValueError, match="no Sun"):
+        sun_variant(load("bumper_night_1p2m"), "lunar")
+    assert ROOT.is_dir()
