@@ -63,6 +63,23 @@ def test_the_design_answers_interval_covers_the_true_power_as_often_as_it_claims
     assert power_for_rate(powers, [0] * 16, [40] * 16, 0.9)["bound"] == "above"
 
 
+def test_a_tabulated_albedo_reaches_mitsuba_as_slsim_extends_it():
+    """Sato et al.'s Hapke albedos stop at 689 nm, and slsim extends them
+    with their end values; Mitsuba's irregular spectrum would be zero
+    beyond (a black Moon to an 800 nm laser), so the samples handed to it
+    carry the end values out to 200 and 2000 nm. A curve that is zero
+    outside its samples keeps them as they are."""
+    from slsim.render.builder import mitsuba_curve_samples
+    from slsim.spectral import resolve_curve
+
+    w = resolve_curve("hapke_w_apollo14_sato2014")
+    wl, values = mitsuba_curve_samples(w)
+    assert wl[0] == 200 and wl[-1] == 2000
+    assert np.interp(800.0, wl, values) == pytest.approx(w(800.0)) and w(800.0) > 0
+    f = resolve_curve("filter_bumper_660nm")
+    assert np.array_equal(mitsuba_curve_samples(f)[0], f.wavelengths_nm)
+
+
 # ---------------------------------------------------------------------- rendered
 def _small(scene_kit, name="bumper_day_1p2m", **overrides):
     """A half-size sensor with the real field of view (dots 10 px apart),

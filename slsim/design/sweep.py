@@ -96,19 +96,21 @@ def sun_variant(scene: Scene, model: str, elevation_deg: float | None = None) ->
 
 
 def parse_axis(text: str, option: str) -> tuple[float, ...]:
-    """``A:B:N`` -> N values evenly from A to B (``A`` alone: one value)."""
+    """``A:B:N`` -> N values evenly from A to B; ``A:B:N:log`` -> N values
+    evenly in log from A to B (both > 0); ``A`` alone: one value."""
     parts = text.split(":")
     try:
         if len(parts) == 1:
             return (float(parts[0]),)
-        if len(parts) == 3:
+        if len(parts) in (3, 4):
             a, b, n = float(parts[0]), float(parts[1]), int(parts[2])
-            if n < 1:
+            if n < 1 or (len(parts) == 4 and (parts[3] != "log" or not (a > 0 and b > 0))):
                 raise ValueError
-            return tuple(np.linspace(a, b, n).tolist())
+            return tuple((np.geomspace(a, b, n) if len(parts) == 4 else np.linspace(a, b, n)).tolist())
     except ValueError:
         pass
-    raise ValueError(f"{option}: give A:B:N (N values from A to B) or one number (got {text!r})")
+    raise ValueError(f"{option}: give A:B:N (N values from A to B), A:B:N:log (evenly in log, A and B > 0) "
+                     f"or one number (got {text!r})")
 
 
 def _variant(scene: Scene, wavelength_nm: float, range_m: float | None, elevation_deg: float | None) -> Scene:

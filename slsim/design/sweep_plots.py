@@ -146,9 +146,34 @@ def plot_rendered(rows: list[dict], answers: list[dict], path, threshold: float)
     ax.set_title(f"power for detection rate {target:g} ({answers[0]['confidence']:.0%} interval)"
                  if answers else "power for the target rate", fontsize=9)
     ax.legend(fontsize=7)
-    for ax in axes[-1][1:]:
-        ax.axis("off")
+    _rate_lines(axes[-1][1], axes[-1][2], rows, combos[0], threshold)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
+
+
+def _rate_lines(rate_ax, contrast_ax, rows: list[dict], case, threshold: float) -> None:
+    """Detection rate (with its interval) and measured contrast against
+    power, a line per wavelength (at most six), for the first Sun."""
+    mine = [r for r in rows if _case(r) == case]
+    lams = sorted({r["wavelength_nm"] for r in mine})
+    for lam in lams[::max(1, math.ceil(len(lams) / 6))]:
+        sel = sorted((r for r in mine if r["wavelength_nm"] == lam), key=lambda r: r["laser_power_w"])
+        p = np.array([r["laser_power_w"] for r in sel])
+        rate = np.array([r["detection_rate"] for r in sel], float)
+        lo = np.array([r["detection_rate_low"] for r in sel], float)
+        hi = np.array([r["detection_rate_high"] for r in sel], float)
+        line = rate_ax.plot(p, rate, "o-", ms=3, label=f"{lam:g} nm")[0]
+        rate_ax.fill_between(p, lo, hi, color=line.get_color(), alpha=0.15)
+        c = np.array([r["measured_contrast_median"] for r in sel], float)
+        contrast_ax.plot(p, np.where(np.isfinite(c), c, np.nan), "o-", ms=3, color=line.get_color(), label=f"{lam:g} nm")
+    for ax, label in ((rate_ax, "detection rate"), (contrast_ax, "measured contrast (median)")):
+        ax.set_xscale("log")
+        ax.set_xlabel("laser power [W]")
+        ax.set_ylabel(label)
+        ax.set_title(f"{_label(case)}: {label}", fontsize=9)
+        ax.legend(fontsize=7)
+    contrast_ax.set_yscale("log")
+    if math.isfinite(threshold):
+        contrast_ax.axhline(threshold, color="k", ls=":", lw=1)
 

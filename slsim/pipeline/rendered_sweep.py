@@ -415,9 +415,9 @@ class RenderedSweep:
         records, exposure_s = [], None
         for lam in self.grid.wavelengths_nm:
             laser_per_w = self.laser_per_w(passes, lam, render_seed)
-            peaks = dot_peaks(laser_per_w, truth)
-            if not hasattr(ambient, "peaks"):
-                ambient.locate(rows, peaks)
+            if not hasattr(ambient, "peaks"):  # each dot's pixel, the same at every line
+                ambient.locate(rows, dot_peaks(laser_per_w, truth))
+            peaks = ambient.peaks
             amb_rows, amb_peaks, amb_outside = ambient.at(lam)
             if exposure_s is None:
                 exposure_s = self.exposure_s(ambient.base, self.laser_per_w(passes, self.lambda0, render_seed)
