@@ -24,33 +24,29 @@ import numpy as np
 from benchmarks.harness import Result, best_of, case
 
 
-def _sweep_case(name: str, powers, wavelengths, figure: str) -> Result:
-    from slsim.config import load_scene
+def _time_frame(scene, powers, wavelengths, render_only: bool) -> float:
+    """Best time of scoring frame 1 of a sweep (or of rendering its passes
+    alone), warm; the scene is freed on return."""
     from slsim.design.sweep import SweepGrid
     from slsim.pipeline.rendered_sweep import RenderedSweep, RenderedSweepRequest
     from slsim.render.passes import render_passes
 
+    sweep = RenderedSweep(scene, SweepGrid(tuple(powers), tuple(wavelengths)), RenderedSweepRequest(frames=2))
+    sweep.score_frame(1)  # builds the world and scene, compiles every kernel, poses frame 1
+    if render_only:
+        return best_of(lambda: render_passes(sweep.maker.rs, seed=1, only_lit=True), repeat=3)
+    return best_of(lambda: sweep.score_frame(1), repeat=3)
+
+
+def _sweep_case(name: str, powers, wavelengths, figure: str) -> Result:
+    from slsim.config import load_scene
+
     scene = load_scene("scenes/lunar_polar_day.yaml")
-    request = RenderedSweepRequest(frames=2)
     # The baseline first, alone: Dr.Jit traces a batch sensor's calls over
     # every sensor alive in the process, so another scene's would slow it.
-    plain = RenderedSweep(scene, SweepGrid((0.05,), (scene.projectors[0].wavelength_nm,)), request)
-    plain.score_frame(1)  # the frame's pose, in a scene with no retuned line
-
-    def one_render():
-        render_passes(plain.maker.rs, seed=1, only_lit=True)
-
-    baseline = best_of(one_render, repeat=3)
-    del plain
+    baseline = _time_frame(scene, (0.05,), (scene.projectors[0].wavelength_nm,), render_only=True)
     gc.collect()
-    sweep = RenderedSweep(scene, SweepGrid(tuple(powers), tuple(wavelengths)), request)
-    sweep.score_frame(1)  # builds the world and scene, compiles every kernel
-
-    def swept_frame():
-        sweep.score_frame(1)
-
-    slsim = best_of(swept_frame, repeat=3)
-    del sweep
+    slsim = _time_frame(scene, powers, wavelengths, render_only=False)
     gc.collect()
     return Result(name, figure, slsim, baseline, "render_passes of the same frame, no sweep lines")
 

@@ -101,8 +101,12 @@ def sweep(scene: Path = SceneArg,
             from slsim.perception import DetectorParams
             from slsim.pipeline.rendered_sweep import RenderedSweepRequest
 
-            request = RenderedSweepRequest(frames, seed, DetectorParams(background=background,
-                                                                        threshold_dn=threshold_dn), target_rate)
+            try:
+                params = DetectorParams(background=background, threshold_dn=threshold_dn)
+            except ValueError as exc:  # named by the option that set it
+                raise ValueError(str(exc).replace("background:", "--background:", 1)
+                                 .replace("threshold_dn:", "--threshold-dn:", 1)) from None
+            request = RenderedSweepRequest(frames, seed, params, target_rate)
             request.check()
     except ValueError as exc:
         _fail(str(exc))
