@@ -115,14 +115,15 @@ def test_a_retuned_laser_renders_as_a_scene_built_at_that_line(renderer, scene_k
 
 
 @pytest.mark.render
-@pytest.mark.parametrize("name, tolerance", [("bumper_day_1p2m", 0.01), ("lunar_polar_day", 0.03)])
+@pytest.mark.parametrize("name, tolerance", [("bumper_day_1p2m", 1e-3), ("lunar_polar_day", 0.03)])
 def test_refolded_ambient_passes_match_passes_rendered_at_the_new_line(renderer, scene_kit, monkeypatch, name,
                                                                          tolerance):
     """The Sun (and sky) passes refolded from 660 to 800 nm against the same
     passes rendered with the filter moved to 800 nm: exact in law for the
-    Lambertian bumper terrain and rocks (median error at the level of
-    Monte Carlo noise), within a few per cent for Hapke regolith, whose
-    reflectance is refolded at the scene's nominal geometry."""
+    Lambertian bumper terrain and rocks (measured: under 1e-4, the same
+    samples), within a few per cent for Hapke regolith, whose reflectance
+    is refolded at the scene's nominal geometry (measured: median 1.5 %,
+    95th percentile 3.7 %, the total 0.13 %)."""
     import slsim.render.response as response
     from slsim.physics.response import camera_response
     from slsim.pipeline.refold import refold, refold_factors, surface_spectra

@@ -300,7 +300,7 @@ def contrasts(ambient: np.ndarray, laser: np.ndarray) -> np.ndarray:
         return np.where(a > 0, (a + laser) / np.where(a > 0, a, 1.0), np.inf)
 
 
-def _ambient_names(scene: Scene, passes: dict) -> dict[str, float]:
+def _ambient_weights(scene: Scene, passes: dict) -> dict[str, float]:
     """Weights of the laser-off frame's passes (Sun, sky, LEDs)."""
     w = frame_weights(scene, passes, lasers=False)
     return {k: v for k, v in w.items() if v}
@@ -313,25 +313,31 @@ class AmbientAtLines:
     above elsewhere (the brightest pixel there times the largest factor:
     the bloom guard's). Unchanged when the filter is fixed."""
 
-    def __init__(self, sweep: "RenderedSweep", images: dict):
-        self.sweep, self.images = sweep, images
-        self.weights = _ambient_names(sweep.scene, images)
+    def __init__(self, sweep: "RenderedSweep", images: dict, rows: tuple[int, int]):
+        self.sweep, self.images, self.rows = sweep, images, rows
+        self.weights = _ambient_weights(sweep.scene, images)
         shape = (sweep.maker.rs.height, sweep.maker.rs.width)
         self.base = sum((w * images[a] for a, w in self.weights.items()), np.zeros(shape))
         self.refolds = (sweep.grid.filter_mode == "track" and bool(self.weights)
                         and any(lam != sweep.lambda0 for lam in sweep.grid.wavelengths_nm))
+        y0, y1 = rows
+        #: Each pass's brightest pixel outside the rows.
+        self.outside = {a: float(max(images[a][:y0].max(initial=0.0), images[a][y1:].max(initial=0.0)))
+                        for a in self.weights}
+        self.peaks = np.zeros(0, int)
 
-    def locate(self, rows: tuple[int, int], peaks: np.ndarray) -> None:
-        """Cast the rays for the detector's ``rows`` and the dot ``peaks``."""
+    def locate(self, peaks: np.ndarray) -> None:
+        """Cast the rays for the detector's rows and the dot ``peaks``
+        (flat pixel indices, the same at every line)."""
         from slsim.pipeline.refold import surface_spectra
         from slsim.render.raycast import cast_pixels
 
-        self.rows, self.peaks = rows, peaks
+        self.peaks = peaks
         if not self.refolds:
             return
         rs = self.sweep.maker.rs
         self.spectra = surface_spectra(self.sweep.scene, rs.world.bodies)
-        y0, y1 = rows
+        y0, y1 = self.rows
         self.index_rows = self.spectra.index_map(cast_pixels(rs, np.arange(y0, y1)[:, None])[1])
         w = rs.width
         self.index_peaks = self.spectra.index_map(cast_pixels(rs, peaks // w, peaks % w)[1])
@@ -346,9 +352,6 @@ class AmbientAtLines:
     def at(self, lam: float) -> tuple[np.ndarray, np.ndarray, float]:
         """(rate in the rows, at the peaks, a bound on it outside the rows) at ``lam``."""
         y0, y1 = self.rows
-        if not hasattr(self, "outside"):
-            self.outside = {a: float(max(self.images[a][:y0].max(initial=0.0), self.images[a][y1:].max(initial=0.0)))
-                            for a in self.weights}
         if not self.refolds or lam == self.sweep.lambda0:
             return self.base[y0:y1], self.base.ravel()[self.peaks], sum(w * self.outside[a]
                                                                          for a, w in self.weights.items())
@@ -409,14 +412,14 @@ class RenderedSweep:
         passes = render_passes(rs, seed=render_seed, ground_plane=plane, only_lit=True)
         hazard = m.label(index).hazard
         truth = np.array([[x, y] for g in self.lit for x, y, v in keypoints(passes.dots[g]) if v == 2]).reshape(-1, 2)
-        ambient = AmbientAtLines(self, passes.images)
         rows = detector_rows(self.calibration, self.request.detector, rs.height)
         y0, y1 = rows
+        ambient = AmbientAtLines(self, passes.images, rows)
         records, exposure_s = [], None
-        for lam in self.grid.wavelengths_nm:
+        for k, lam in enumerate(self.grid.wavelengths_nm):
             laser_per_w = self.laser_per_w(passes, lam, render_seed)
-            if not hasattr(ambient, "peaks"):  # each dot's pixel, the same at every line
-                ambient.locate(rows, dot_peaks(laser_per_w, truth))
+            if k == 0:  # each dot's pixel, found at the first line and kept at every line
+                ambient.locate(dot_peaks(laser_per_w, truth))
             peaks = ambient.peaks
             amb_rows, amb_peaks, amb_outside = ambient.at(lam)
             if exposure_s is None:
