@@ -214,7 +214,7 @@ def test_each_powers_frame_is_the_whole_frames_exposure_and_shares_its_noise():
     from slsim.camera.frames import LASER_ON
     from slsim.camera.noise import NoiseKey
     from slsim.perception import DetectorParams, calibration_from_scene
-    from slsim.pipeline.rendered_sweep import FrameSweep
+    from slsim.pipeline.sweep_frames import FrameSweep
 
     scene = with_overrides(load("bumper_day_1p2m").model_dump(), {
         "camera.detector.prnu": 0.01, "camera.detector.dsnu": 0.1})

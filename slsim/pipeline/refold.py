@@ -29,7 +29,9 @@ error against a pass rendered at the new line). Interreflections
 
 The material of each pixel comes from one ray cast through its centre
 (:func:`slsim.render.raycast.cast_pixels`); pixels that see nothing (the
-sky) refold with rho = 1.
+sky) refold with rho = 1. :class:`FrameAmbient` holds one rendered
+frame's ambient light and gives it at any line, casting only the rays a
+sweep needs (the detector's rows and the dots).
 """
 
 from __future__ import annotations
@@ -102,3 +104,68 @@ def refold_factors(scene: Scene, light_spectrum: np.ndarray, spectra: SurfaceSpe
 def refold(image: np.ndarray, index_map: np.ndarray, factors: np.ndarray) -> np.ndarray:
     """``image`` (a pass rendered at the scene's line) at another line."""
     return (image * factors[index_map]).astype(np.float32)
+
+
+class FrameAmbient:
+    """The laser-off rate of one rendered frame (``images``, combined with
+    ``weights``) at any swept line: refolded by material in the detector's
+    ``rows`` and at the dot peaks (a ray per pixel), and bounded above
+    elsewhere (the brightest pixel there times the largest factor: what
+    the bloom guard needs). Unchanged where ``refolds`` is False (a fixed
+    filter) and at the scene's own line ``lambda0_nm``."""
+
+    def __init__(self, rs, images: dict, weights: dict[str, float], rows: tuple[int, int], lambda0_nm: float,
+                 refolds: bool):
+        self.rs, self.scene, self.images, self.rows, self.lambda0 = rs, rs.cfg, images, rows, lambda0_nm
+        self.weights = weights
+        self.base = sum((w * images[a] for a, w in weights.items()), np.zeros((rs.height, rs.width)))
+        #: Whether other lines see other ambient light (a tracking filter).
+        self.refolds = refolds and bool(weights)
+        y0, y1 = rows
+        #: Each pass's brightest pixel outside the rows.
+        self.outside = {a: float(max(images[a][:y0].max(initial=0.0), images[a][y1:].max(initial=0.0)))
+                        for a in self.weights}
+        self.peaks = np.zeros(0, int)
+
+    def locate(self, peaks: np.ndarray) -> None:
+        """Cast the rays for the detector's rows and the dot ``peaks``
+        (flat pixel indices, the same at every line)."""
+        from slsim.render.raycast import cast_pixels
+
+        self.peaks = peaks
+        if not self.refolds:
+            return
+        rs = self.rs
+        self.spectra = surface_spectra(self.scene, rs.world.bodies)
+        y0, y1 = self.rows
+        self.index_rows = self.spectra.index_map(cast_pixels(rs, np.arange(y0, y1)[:, None])[1])
+        w = rs.width
+        self.index_peaks = self.spectra.index_map(cast_pixels(rs, peaks // w, peaks % w)[1])
+
+    def _factors(self, lam: float) -> dict[str, np.ndarray]:
+        shift = lam - self.lambda0
+        return {a: refold_factors(self.scene, self.rs.layout.light_spectrum[a], self.spectra, shift)
+                for a in self.weights}
+
+    def at(self, lam: float) -> tuple[np.ndarray, np.ndarray, float]:
+        """(rate in the rows, at the peaks, a bound on it outside the rows) at ``lam``."""
+        y0, y1 = self.rows
+        if not self.refolds or lam == self.lambda0:
+            return self.base[y0:y1], self.base.ravel()[self.peaks], sum(w * self.outside[a]
+                                                                         for a, w in self.weights.items())
+        k = self._factors(lam)
+        rows = sum(w * self.images[a][y0:y1] * k[a][self.index_rows] for a, w in self.weights.items())
+        peaks = sum(w * self.images[a].ravel()[self.peaks] * k[a][self.index_peaks] for a, w in self.weights.items())
+        bound = sum(w * self.outside[a] * float(k[a].max()) for a, w in self.weights.items())
+        return rows, peaks, bound
+
+    def full(self, lam: float) -> np.ndarray:
+        """The whole frame at ``lam``, a ray per pixel (the bloom guard's
+        slow path)."""
+        from slsim.render.raycast import cast_pixels
+
+        if not self.refolds or lam == self.lambda0:
+            return self.base
+        index = self.spectra.index_map(cast_pixels(self.rs)[1])
+        k = self._factors(lam)
+        return sum(w * self.images[a] * k[a][index] for a, w in self.weights.items())

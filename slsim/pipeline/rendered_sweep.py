@@ -21,12 +21,9 @@ only an exposure and a detection:
   (:mod:`slsim.camera.noise`), so wherever the laser adds no light every
   power sees the very same noise, and the curves are smooth with few
   frames.
-* **Only the detector's rows are exposed.** The detector reads its ROI
-  (and, for the ``shifted`` background, the rows above it); those rows are
-  exposed on their own with the frame's keyed noise and fixed patterns,
-  which gives the same numbers as exposing the frame (unless charge could
-  bloom in from outside: a frame with a pixel near the full well outside
-  those rows is exposed whole).
+* **Only the detector's rows are exposed** (:mod:`slsim.pipeline.sweep_frames`),
+  and for each power only the columns the laser lights in them: the same
+  numbers as exposing the whole frame.
 
 Scores per grid point, over the K frames: the detector's dot detection
 rate (truth dots seen, matched within ``MATCH_RADIUS_PX``,
@@ -46,28 +43,20 @@ from pathlib import Path
 
 import numpy as np
 
-from slsim.camera.chain import DetectorModel, dark_current_map, expose, fixed_pattern
+from slsim.camera.chain import DetectorModel, fixed_pattern
 from slsim.camera.exposure import auto_exposure_s
-from slsim.camera.frames import LASER_OFF, LASER_ON, frame_weights
-from slsim.camera.noise import NoiseKey
+from slsim.camera.frames import frame_weights
 from slsim.config.models import Scene
 from slsim.design.sweep import SweepGrid, power_for_rate, rate_interval
-from slsim.perception import DetectorParams, calibration_from_scene, detect
+from slsim.perception import DetectorParams, calibration_from_scene
+from slsim.pipeline.refold import FrameAmbient
+from slsim.pipeline.sweep_frames import FrameSweep, contrasts, detector_rows, dot_peaks
 from slsim.products.dataset import keypoints
 from slsim.products.passes import projector_pass_name
 
 RENDERED_COLUMNS = ("frames", "dots_seen", "dots_detected", "detection_rate", "detection_rate_low",
                     "detection_rate_high", "false_alarms_per_frame", "false_hazard_rate", "missed_hazard_rate",
                     "measured_contrast_median", "measured_contrast_p10", "measured_meets_threshold_share")
-
-#: Rows above and below the detector's rows that are exposed with them
-#: (none are needed: a column blooming past the rows holds full wells in
-#: them either way).
-MARGIN_ROWS = 0
-#: A pixel outside the exposed rows whose mean charge reaches this share of
-#: the full well could bloom into them: the frame is then exposed whole.
-BLOOM_GUARD = 0.8
-
 
 @dataclass(frozen=True)
 class RenderedSweepRequest:
@@ -171,206 +160,10 @@ def sweep_lines(scene: Scene, grid: SweepGrid):
     return lambda0, tuple(out)
 
 
-def detector_rows(calibration, params: DetectorParams, height: int) -> tuple[int, int]:
-    """The image rows [y0, y1) the detector reads, with ``MARGIN_ROWS``;
-    y0 even (the keyed read noise draws for pixel pairs)."""
-    from slsim.perception.bumper import _shifted_rows
-
-    _, y0, _, y1 = calibration.roi()
-    lo, hi = y0, y1 + 1
-    if params.background == "shifted":
-        s = _shifted_rows(calibration, params, y0, y1)
-        lo, hi = min(lo, s.start), max(hi, s.stop)
-    lo = max(0, lo - MARGIN_ROWS)
-    return lo - lo % 2, min(height, hi + MARGIN_ROWS)
-
-
-def dot_peaks(laser: np.ndarray, truth_px: np.ndarray) -> np.ndarray:
-    """Flat index of the brightest laser pixel in the 3 x 3 pixels around
-    each truth dot (x, y) [px, pixel centres at +0.5]."""
-    h, w = laser.shape
-    out = []
-    for x, y in np.asarray(truth_px, float).reshape(-1, 2):
-        cx, cy = int(math.floor(x)), int(math.floor(y))
-        x0, x1, y0, y1 = max(cx - 1, 0), min(cx + 2, w), max(cy - 1, 0), min(cy + 2, h)
-        tile = laser[y0:y1, x0:x1]
-        if not tile.size:
-            continue
-        j, i = np.unravel_index(int(np.argmax(tile)), tile.shape)
-        out.append((y0 + j) * w + x0 + i)
-    return np.asarray(out, int)
-
-
-class FrameSweep:
-    """Every power of one rendered frame at one line: the shutter and the
-    noise are set once, each power adds only its laser light. ``ambient``
-    and ``laser_per_w`` are the laser-off rate and the laser rate per watt
-    [e-/s] of the exposed ``rows`` (y0, y1); ``outside_peak`` the highest
-    rates outside them (laser per watt, ambient) for the bloom guard;
-    ``full`` a callable giving the whole frame's (ambient, laser_per_w),
-    used only when the guard fails.
-
-    The laser-on rows are exposed once without the laser; for each power
-    only the columns the laser lights are exposed again, every power in
-    one call, keyed by their frame pixels
-    (:class:`~slsim.camera.noise.PixelNoiseKey`; blooming runs along each
-    column as in the frame): the same numbers as exposing each power's
-    whole frame."""
-
-    def __init__(self, model: DetectorModel, pattern, calibration, params: DetectorParams,
-                 rows: tuple[int, int], ambient: np.ndarray, laser_per_w: np.ndarray, exposure_s: float,
-                 outside_peak: tuple[float, float], full, noise_seed: int):
-        self.model, self.calibration, self.params, self.pattern = model, calibration, params, pattern
-        self.rows, self.exposure_s, self.noise_seed = rows, exposure_s, noise_seed
-        self.ambient, self.laser_per_w = ambient, laser_per_w
-        self.outside_peak, self.full = outside_peak, full
-        self.dark_max = float(np.max(dark_current_map(model, pattern, model.stages.hot_pixels)))
-        h, w = calibration.height_px, calibration.width_px
-        self.frame = np.zeros((h, w), np.uint16)
-        self.reference = np.zeros((h, w), np.uint16)
-        self._expose(0.0, LASER_OFF, self.reference)
-        lit = np.flatnonzero((laser_per_w > 0).any(axis=0))
-        evens = np.unique(lit - lit % 2)
-        #: Image columns the laser lights in the rows, in whole pairs (2m,
-        #: 2m + 1): the read noise draws for pixel pairs, and charge blooms
-        #: along columns, so each power re-exposes whole columns of the rows.
-        self.lit_columns = np.column_stack([evens, evens + 1]).ravel()
-
-    def _safe(self, charge_e: float) -> bool:
-        """A mean charge that stays under the full well (seven standard
-        deviations of its shot noise): nothing can bloom from it."""
-        return charge_e + 7 * math.sqrt(max(charge_e, 0.0)) < self.model.full_well_e
-
-    def _charge(self, rate: float) -> float:
-        """The most charge a pixel with this rate can hold on average."""
-        return (rate * float(np.max(self.pattern.gain)) + self.dark_max) * self.exposure_s
-
-    def _bloom_safe(self, power_w: float) -> bool:
-        laser_peak, ambient_peak = self.outside_peak
-        return self._safe(self._charge(ambient_peak + power_w * laser_peak))
-
-    def _expose(self, power_w: float, which: int, into: np.ndarray) -> None:
-        """The frame ``which`` at ``power_w``: its rows alone when nothing
-        outside them can bloom into them, else whole."""
-        y0, y1 = self.rows
-        if self._bloom_safe(power_w):
-            rate = self.ambient + power_w * self.laser_per_w if power_w else self.ambient
-            key = NoiseKey(self.noise_seed, which, y0 * into.shape[1])
-            into[y0:y1] = expose(rate, self.exposure_s, self.model, key, self.pattern.rows(y0, y1)).dn
-        else:
-            ambient, laser = self.full()
-            rate = ambient + power_w * laser if power_w else ambient
-            into[:] = expose(rate, self.exposure_s, self.model, NoiseKey(self.noise_seed, which), self.pattern).dn
-
-    def frames(self, powers_w):
-        """(power, laser-on frame) for each power (the frame array is reused)."""
-        y0, y1 = self.rows
-        w = self.frame.shape[1]
-        quick = [p for p in powers_w if self._bloom_safe(p)]
-        base, lit_dn, cols = None, {}, self.lit_columns
-        if quick:
-            base = np.zeros_like(self.frame)
-            self._expose(0.0, LASER_ON, base)
-            n, p = len(quick), np.asarray(quick, float)
-            rates = (self.ambient[:, cols][:, None, :] + p[None, :, None] * self.laser_per_w[:, cols][:, None, :])
-            pixels = (np.arange(y0, y1)[:, None] * w + cols[None, :])[:, None, :]
-            shape = (y1 - y0, n * len(cols))
-            tiled = type(self.pattern)(*(np.broadcast_to(a[y0:y1][:, cols][:, None, :], rates.shape).reshape(shape)
-                                         for a in (self.pattern.gain, self.pattern.dark_e_per_s, self.pattern.hot)))
-            key = NoiseKey(self.noise_seed, LASER_ON).at(np.broadcast_to(pixels, rates.shape).reshape(-1))
-            dn = expose(np.ascontiguousarray(rates.reshape(shape)), self.exposure_s, self.model, key, tiled).dn
-            lit_dn = dict(zip(quick, dn.reshape(y1 - y0, n, len(cols)).transpose(1, 0, 2)))
-        for power in powers_w:
-            if power in lit_dn:
-                self.frame[y0:y1] = base[y0:y1]
-                self.frame[y0:y1, cols] = lit_dn[power]
-            else:
-                self._expose(power, LASER_ON, self.frame)
-            yield power, self.frame
-
-    def detect_all(self, powers_w) -> list:
-        """The detector's verdict on the laser-on frame at each power."""
-        return [detect(frame, self.calibration, self.reference, self.params) for _, frame in self.frames(powers_w)]
-
-
-def contrasts(ambient: np.ndarray, laser: np.ndarray) -> np.ndarray:
-    """Eq. 1 at dot pixels, (ambient + laser) / ambient (inf in shadow)."""
-    a = np.asarray(ambient, float)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(a > 0, (a + laser) / np.where(a > 0, a, 1.0), np.inf)
-
-
 def _ambient_weights(scene: Scene, passes: dict) -> dict[str, float]:
     """Weights of the laser-off frame's passes (Sun, sky, LEDs)."""
     w = frame_weights(scene, passes, lasers=False)
     return {k: v for k, v in w.items() if v}
-
-
-class AmbientAtLines:
-    """The laser-off rate of one frame at any swept line: its passes as
-    rendered, refolded by material (:mod:`slsim.pipeline.refold`) in the
-    detector's rows and at the dot peaks (a ray per pixel), and bounded
-    above elsewhere (the brightest pixel there times the largest factor:
-    the bloom guard's). Unchanged when the filter is fixed."""
-
-    def __init__(self, sweep: "RenderedSweep", images: dict, rows: tuple[int, int]):
-        self.sweep, self.images, self.rows = sweep, images, rows
-        self.weights = _ambient_weights(sweep.scene, images)
-        shape = (sweep.maker.rs.height, sweep.maker.rs.width)
-        self.base = sum((w * images[a] for a, w in self.weights.items()), np.zeros(shape))
-        self.refolds = (sweep.grid.filter_mode == "track" and bool(self.weights)
-                        and any(lam != sweep.lambda0 for lam in sweep.grid.wavelengths_nm))
-        y0, y1 = rows
-        #: Each pass's brightest pixel outside the rows.
-        self.outside = {a: float(max(images[a][:y0].max(initial=0.0), images[a][y1:].max(initial=0.0)))
-                        for a in self.weights}
-        self.peaks = np.zeros(0, int)
-
-    def locate(self, peaks: np.ndarray) -> None:
-        """Cast the rays for the detector's rows and the dot ``peaks``
-        (flat pixel indices, the same at every line)."""
-        from slsim.pipeline.refold import surface_spectra
-        from slsim.render.raycast import cast_pixels
-
-        self.peaks = peaks
-        if not self.refolds:
-            return
-        rs = self.sweep.maker.rs
-        self.spectra = surface_spectra(self.sweep.scene, rs.world.bodies)
-        y0, y1 = self.rows
-        self.index_rows = self.spectra.index_map(cast_pixels(rs, np.arange(y0, y1)[:, None])[1])
-        w = rs.width
-        self.index_peaks = self.spectra.index_map(cast_pixels(rs, peaks // w, peaks % w)[1])
-
-    def _factors(self, lam: float) -> dict[str, np.ndarray]:
-        from slsim.pipeline.refold import refold_factors
-
-        rs, shift = self.sweep.maker.rs, lam - self.sweep.lambda0
-        return {a: refold_factors(self.sweep.scene, rs.layout.light_spectrum[a], self.spectra, shift)
-                for a in self.weights}
-
-    def at(self, lam: float) -> tuple[np.ndarray, np.ndarray, float]:
-        """(rate in the rows, at the peaks, a bound on it outside the rows) at ``lam``."""
-        y0, y1 = self.rows
-        if not self.refolds or lam == self.sweep.lambda0:
-            return self.base[y0:y1], self.base.ravel()[self.peaks], sum(w * self.outside[a]
-                                                                         for a, w in self.weights.items())
-        k = self._factors(lam)
-        rows = sum(w * self.images[a][y0:y1] * k[a][self.index_rows] for a, w in self.weights.items())
-        peaks = sum(w * self.images[a].ravel()[self.peaks] * k[a][self.index_peaks] for a, w in self.weights.items())
-        bound = sum(w * self.outside[a] * float(k[a].max()) for a, w in self.weights.items())
-        return rows, peaks, bound
-
-    def full(self, lam: float) -> np.ndarray:
-        """The whole frame at ``lam``, a ray per pixel (the bloom guard's
-        slow path)."""
-        from slsim.render.raycast import cast_pixels
-
-        if not self.refolds or lam == self.sweep.lambda0:
-            return self.base
-        index = self.spectra.index_map(cast_pixels(self.sweep.maker.rs)[1])
-        k = self._factors(lam)
-        return sum(w * self.images[a] * k[a][index] for a, w in self.weights.items())
 
 
 class RenderedSweep:
@@ -414,7 +207,9 @@ class RenderedSweep:
         truth = np.array([[x, y] for g in self.lit for x, y, v in keypoints(passes.dots[g]) if v == 2]).reshape(-1, 2)
         rows = detector_rows(self.calibration, self.request.detector, rs.height)
         y0, y1 = rows
-        ambient = AmbientAtLines(self, passes.images, rows)
+        ambient = FrameAmbient(rs, passes.images, _ambient_weights(self.scene, passes.images), rows, self.lambda0,
+                               self.grid.filter_mode == "track" and any(lam != self.lambda0
+                                                                        for lam in self.grid.wavelengths_nm))
         records, exposure_s = [], None
         for k, lam in enumerate(self.grid.wavelengths_nm):
             laser_per_w = self.laser_per_w(passes, lam, render_seed)
