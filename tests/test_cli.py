@@ -55,6 +55,13 @@ def test_help(args):
     assert out.exit_code == 0 and "Usage" in out.stdout
 
 
+def test_help_shows_units_and_axes_as_written():
+    """Help texts are plain text: a unit in brackets is not eaten as a
+    style, and ``A:B:N`` does not turn into an emoji."""
+    out = runner.invoke(app, ["sweep", "--help"])
+    assert "A:B:N [W]" in out.stdout and "[nm]" in out.stdout
+
+
 def test_spectra_listing_and_unknown_name():
     out = runner.invoke(app, ["spectra"])
     assert "qe_pixl_ccd" in out.stdout
