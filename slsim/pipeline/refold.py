@@ -126,6 +126,7 @@ class FrameAmbient:
         self.outside = {a: float(max(images[a][:y0].max(initial=0.0), images[a][y1:].max(initial=0.0)))
                         for a in self.weights}
         self.peaks = np.zeros(0, int)
+        self.index_frame = None
 
     def locate(self, peaks: np.ndarray) -> None:
         """Cast the rays for the detector's rows and the dot ``peaks``
@@ -166,6 +167,8 @@ class FrameAmbient:
 
         if not self.refolds or lam == self.lambda0:
             return self.base
-        index = self.spectra.index_map(cast_pixels(self.rs)[1])
+        if self.index_frame is None:  # one ray per pixel, once per frame
+            self.index_frame = self.spectra.index_map(cast_pixels(self.rs)[1])
+        index = self.index_frame
         k = self._factors(lam)
         return sum(w * self.images[a] * k[a][index] for a, w in self.weights.items())

@@ -77,7 +77,7 @@ class FrameSweep:
         self.model, self.calibration, self.params, self.pattern = model, calibration, params, pattern
         self.rows, self.exposure_s, self.noise_seed = rows, exposure_s, noise_seed
         self.ambient, self.laser_per_w = ambient, laser_per_w
-        self.outside_peak, self.full = outside_peak, full
+        self.outside_peak, self._full, self._whole = outside_peak, full, None
         self.dark_max = float(np.max(dark_current_map(model, pattern, model.stages.hot_pixels)))
         h, w = calibration.height_px, calibration.width_px
         self.frame = np.zeros((h, w), np.uint16)
@@ -112,7 +112,9 @@ class FrameSweep:
             key = NoiseKey(self.noise_seed, which, y0 * into.shape[1])
             into[y0:y1] = expose(rate, self.exposure_s, self.model, key, self.pattern.rows(y0, y1)).dn
         else:
-            ambient, laser = self.full()
+            if self._whole is None:  # the whole frame's rates, made once for every power
+                self._whole = self._full()
+            ambient, laser = self._whole
             rate = ambient + power_w * laser if power_w else ambient
             into[:] = expose(rate, self.exposure_s, self.model, NoiseKey(self.noise_seed, which), self.pattern).dn
 
