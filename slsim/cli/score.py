@@ -233,11 +233,12 @@ def fig13(
                                               "each condition's F1-best T of the Fig. 11 sweep, as the paper "
                                               "chose its day and night thresholds.", show_default=False),
     min_pixels: int = MinPixelsOpt, centroid: str = CentroidOpt, shift_rows: Optional[int] = ShiftOpt,
-    crop: Optional[str] = CropOpt,
+    crop: Optional[str] = CropOpt, as_json: bool = JsonOpt,
 ) -> None:
     """Reproduce seed 000's experiment: render the Fig. 13 conditions as
     labelled traverses (laser-on and laser-off frames), run slsim's
-    detector, print the table beside the paper's, and write
+    detector, print the table beside the paper's with the agreement of
+    each figure (Fisher exact test, F1's bootstrap interval), and write
     OUT/scores.json and the sweeps' plots in OUT/plots."""
     from dataclasses import replace
 
@@ -249,6 +250,9 @@ def fig13(
     from slsim.products.io import to_json
     from slsim.scoring.harness import builtin_detector, score_set, scores_to_dict
     from slsim.scoring.sweeps import plot_sweeps, sweep_set
+    from slsim.config.unknowns import fitted_to
+    from slsim.scoring.agreement import Agreement, agreement_table, fig13_document
+    from slsim.scoring.confusion import PAPER_FIG13
     from slsim.scoring.table import fig13_table
 
     params = _params(background, threshold, min_pixels, centroid, shift_rows)
@@ -293,12 +297,21 @@ def fig13(
         plots = plot_sweeps(sweeps, out / "plots")
         how = ", ".join(f"{n} {t:g}" for n, t in chosen.items())
         label = f"slsim ({params.background} image, T [DN]: {how})"
+        fitted = {name: fitted_to(cfg, name) for name, cfg, _ in jobs}
+        agreements = {n: Agreement(s.confusion(), PAPER_FIG13[n]) for n, s in scores.items() if n in PAPER_FIG13}
+        result = fig13_document(scores_to_dict(scores, label), agreements, fitted)
+        result.update({"thresholds_dn": chosen, "sweeps": {s.condition: s.to_dict() for s in sweeps}})
         with committed_files(out / "scores.json") as (tmp,):
-            tmp.write_text(to_json({**scores_to_dict(scores, label), "thresholds_dn": chosen,
-                                    "sweeps": {s.condition: s.to_dict() for s in sweeps}}) + "\n")
+            tmp.write_text(to_json(result) + "\n")
+    if as_json:
+        _print_json({**result, "plots": [str(p) for p in plots]})
+        return
     typer.echo(f"seed 000 Fig. 13: {label}"
                f"{' (F1-best per condition, Fig. 11)' if threshold is None else ''}, beside the paper:")
     typer.echo(fig13_table(scores, paper=True))
+    if agreements:
+        typer.echo("agreement with the paper (two-sided Fisher exact test; F1: 95 % bootstrap interval):")
+        typer.echo(agreement_table(agreements, fitted if any(fitted.values()) else {}))
     for n in names:
         typer.echo(f"frames: {out / n / 'frames'} (labels: {out / n / 'labels.jsonl'})")
     typer.echo(f"scores: {out / 'scores.json'}")

@@ -837,6 +837,42 @@ class Hazard(Strict):
     contrast_threshold: Annotated[Float, Field(gt=1)] = 2.0
 
 
+class Unknown(Strict):
+    """An input the seed papers do not give (README, "Field validation"):
+    its prior range, where that range comes from, and whether the value the
+    scene holds is assumed or was inferred from field data.
+
+    ``fields`` are dotted paths into the scene set together to one value;
+    a list item is named by its ``name`` (``projectors.laser.power_w``).
+    """
+
+    name: str
+    fields: Annotated[list[str], Field(min_length=1)]
+    unit: str = ""
+    prior: tuple[Float, Float]
+    #: Where the prior range comes from (a datasheet, a typical value, a measurement).
+    source: str
+    #: ``assumed``: the scene's value is a prior guess; ``inferred``: fitted to field data.
+    status: Literal["assumed", "inferred"] = "assumed"
+    #: Conditions (scene names) whose field counts the value was inferred from.
+    fitted_to: list[str] = []
+    #: The fit's interval of the value, when inferred.
+    interval: tuple[Float, Float] | None = None
+    #: Sample the prior on a log scale in sensitivity screening.
+    log_scale: Bool = False
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "Unknown":
+        lo, hi = self.prior
+        if not lo < hi:
+            raise ValueError(f"prior must be [low, high] with low < high (got {[lo, hi]})")
+        if self.log_scale and lo <= 0:
+            raise ValueError(f"log_scale needs a positive prior (got {[lo, hi]})")
+        if self.status == "inferred" and not self.fitted_to:
+            raise ValueError("an inferred value names the conditions it was fitted to (fitted_to)")
+        return self
+
+
 class Scene(Strict):
     """A complete scene: what ``slsim design``/``budget`` and renders read."""
 
@@ -852,6 +888,15 @@ class Scene(Strict):
     hazard: Hazard | None = None
     world: World = World()
     render: Render = Render()
+    #: Inputs no seed paper gives, with their priors and status (provenance).
+    unknowns: list[Unknown] = []
+
+    @model_validator(mode="after")
+    def _unknowns_resolve(self) -> "Scene":
+        from slsim.config.unknowns import check_unknowns
+
+        check_unknowns(self)
+        return self
 
     @model_validator(mode="after")
     def _unique_projector_names(self) -> "Scene":

@@ -252,7 +252,8 @@ def regressions(current: dict, baseline: dict, max_drop: float = 0.01) -> list[s
             problems.append(f"{name}: in the baseline but not scored now")
             continue
         worse = []
-        f1, far = (base.get("f1"), now.get("f1")), (base.get("false_alarm_rate"), now.get("false_alarm_rate"))
+        f1 = (figure_value(base.get("f1")), figure_value(now.get("f1")))
+        far = (figure_value(base.get("false_alarm_rate")), figure_value(now.get("false_alarm_rate")))
         if _drop(*f1) > max_drop:
             worse.append(f"F1 {f1[0]:.3f} -> {f1[1]:.3f}")
         if _drop(far[1], far[0]) > max_drop:
@@ -274,11 +275,24 @@ def check_scores(data) -> None:
         if not isinstance(c, dict):
             raise ValueError(f"conditions.{name}: not a mapping of scores")
         for key in ("f1", "false_alarm_rate"):
-            v = c.get(key)
-            if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float))):
-                raise ValueError(f"conditions.{name}.{key}: not a number ({v!r})")
+            try:
+                figure_value(c.get(key))
+            except (TypeError, KeyError):
+                raise ValueError(f"conditions.{name}.{key}: not a number ({c.get(key)!r})") from None
         if not isinstance(c.get("verdicts", {}), dict):
             raise ValueError(f"conditions.{name}.verdicts: not a mapping of frame to verdict")
+
+
+def figure_value(v) -> float | None:
+    """A figure of a scores document: a number (``slsim score``), or
+    slsim's side of an agreement entry (``slsim fig13``:
+    ``{"slsim": {"rate": ...} | {"value": ...}, ...}``)."""
+    if isinstance(v, dict):
+        mine = v["slsim"]
+        v = mine["rate"] if "rate" in mine else mine["value"]
+    if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float))):
+        raise TypeError(v)
+    return v
 
 
 def _drop(before: float | None, after: float | None) -> float:
