@@ -26,6 +26,10 @@ camera:
     f_number: 5.6
     transmission: lens_multicoated
   filter: filter_bumper_660nm
+  # Laser speckle on the dots (seed 000 Sec VI: "dots speckling", its main
+  # night false-positive source). The contrast is an unknown (below).
+  speckle:
+    contrast: 0.55
 
 rig:
   baseline_m: 0.26
@@ -78,7 +82,9 @@ world:
     grid_spacing_m: 0.004
     rms_height_m: 0.006
     hurst: 0.8
-    craters: {density_per_m2: 0.4, min_diameter_m: 0.15, max_diameter_m: 0.8, sfd_exponent: 2.0}
+    # Seed 000 tested rocks only: no craters in the Fig. 13 world (a density
+    # > 0 brings them back, e.g. 0.4 per m^2 of 0.15-0.8 m).
+    craters: {density_per_m2: 0, min_diameter_m: 0.15, max_diameter_m: 0.8, sfd_exponent: 2.0}
     # Roverscape pea gravel: ~9 mm pebbles, each its own shade.
     gravel: {pebbles_per_m2: 5000, diameter_m: 0.009, height_m: 0.003, albedo_log_sigma: 0.3}
   rocks:
@@ -88,8 +94,13 @@ world:
     - {rock_class: aggregate, position_m: [-0.2, 1.5], size_m: 0.35, albedo: 0.22}
   rock_field: {density_per_m2: 0.6, min_size_m: 0.04, max_size_m: 0.2, sfd_exponent: 2.5}
   # Hazards on the path for labelled traverses: seed 000 Sec VI drove a
-  # course where 30-40 % of the frames saw one.
-  obstacles: {share: 0.35, height_range_m: [0.12, 0.30]}
+  # course where 30-40 % of the frames saw one, among positive obstacles
+  # only (its four rock classes, albedo < 10 % to 33 %; holes and craters
+  # are kinds too, off here).
+  obstacles:
+    share: 0.35
+    height_range_m: [0.12, 0.30]
+    kinds: [large_angular, ejecta_block, small_angular, aggregate]
 
 render:
   quality: fast
@@ -99,3 +110,45 @@ render:
   # inside dot pixels; 256 keeps them under the noise bar.
   window_spp: 256
   window_px: 12
+
+# Inputs seed 000 does not give (README, "Field validation"): each value
+# above is an assumption inside its prior; `slsim unknowns SCENE` lists them.
+unknowns:
+  - name: laser_power
+    fields: [projectors.laser.power_w]
+    unit: W
+    prior: [0.01, 0.2]
+    log_scale: true
+    source: seed 000 gives no power; 650-660 nm diffractive dot-line modules are sold from 5 to 200 mW (IEC 60825-1 classes 3R to 3B)
+  - name: beam_waist
+    fields: [projectors.laser.waist_radius_x_mm, projectors.laser.waist_radius_y_mm]
+    unit: mm
+    prior: [0.5, 3.0]
+    source: collimated laser-diode modules emit beams of 1-6 mm diameter (typical datasheet values)
+  - name: beam_divergence
+    fields: [projectors.laser.divergence_mrad]
+    unit: mrad
+    prior: [0.2, 2.0]
+    source: full-angle divergence of collimated laser-diode modules, typically 0.3-1.5 mrad (datasheets)
+  - name: beam_nonuniformity
+    fields: [projectors.laser.beam_nonuniformity]
+    prior: [0.0, 0.3]
+    source: dot-to-dot power spread of diffractive dot generators, 5-25 % in vendors' uniformity specifications
+  - name: lens_blur
+    fields: [camera.psf.aberration_sigma_um]
+    unit: um
+    prior: [0.0, 6.0]
+    source: a 3.5 mm F/5.6 machine-vision lens blurs by up to about one 4.65 um pixel (Gaussian sigma) from aberrations and defocus over a 0.7-1.2 m working range (typical MTF data)
+  - name: gravel_albedo_spread
+    fields: [world.terrain_mesh.gravel.albedo_log_sigma]
+    prior: [0.1, 0.5]
+    source: seed 000 gives the Roverscape's 8 % mean albedo only; mixed-lithology pea gravel varies pebble to pebble by a factor of 1.1-1.6 (log sigma)
+  - name: pebble_size
+    fields: [world.terrain_mesh.gravel.diameter_m]
+    unit: m
+    prior: [0.006, 0.013]
+    source: pea gravel is graded 1/4-1/2 in (6-13 mm) by the landscape trade
+  - name: speckle_contrast
+    fields: [camera.speckle.contrast]
+    prior: [0.1, 1.0]
+    source: Goodman (2007) Speckle Phenomena in Optics, Ch. 4-5 -- 1 for fully developed polarised speckle, 0.71 depolarised, less where the surface is smooth at the wavelength scale or the line is broad

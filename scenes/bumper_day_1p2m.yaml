@@ -8,3 +8,21 @@ environment:
     spectrum: spectrl2
     elevation_deg: 50
     azimuth_deg: 90
+# Seed 000 Sec V-VI as run: one fixed shutter per condition, set so the dots
+# on clear ground reach 230 DN; T from the Fig. 11 sweep; the rover's motion
+# during the shutter.
+protocol:
+  shutter: dots_at_target
+  target_dn: 230
+# Each day test's Sun is an unknown: seed 000 gives neither date nor time.
+unknowns:
+  - name: sun_elevation
+    fields: [environment.sun.elevation_deg]
+    unit: deg
+    prior: [15, 76]
+    source: NASA Ames Roverscape (37.41 N) by day -- the noon Sun stands 29 deg (December) to 76 deg (June) high; mornings and afternoons lower; seed 000 gives no date or time
+  - name: sun_azimuth
+    fields: [environment.sun.azimuth_deg]
+    unit: deg
+    prior: [-180, 180]
+    source: the hand-driven rover weaved between obstacles, so its heading to the Sun is not given and varied

@@ -5,3 +5,18 @@ description: Virtual bumper at night (no ambient light), slant range 1.2 m.
 environment:
   body: earth
   sun: null
+# Seed 000 Sec V-VI as run: one fixed shutter per condition, set so the dots
+# on clear ground reach 230 DN; T from the Fig. 11 sweep; the rover's motion
+# during the shutter (the night test's false-negative source).
+protocol:
+  shutter: dots_at_target
+  target_dn: 230
+  # Longer than the day rule (an unknown, below): 3x puts ~1.4 mm of travel
+  # into each night frame at 10 cm/s.
+  shutter_scale: 3
+unknowns:
+  - name: night_shutter_scale
+    fields: [protocol.shutter_scale]
+    prior: [1, 10]
+    log_scale: true
+    source: seed 000 Sec VI blames night false negatives on motion blur, so the night shutter was longer than the day rule's (dots at 230 DN); how much longer is not given

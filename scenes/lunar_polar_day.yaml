@@ -63,3 +63,9 @@ world:
     # Lunar-Lambert normal albedos a little above the soil's (Hapke w 0.32
     # gives ~0.1): boulders are less space-weathered than the soil around them.
     albedo_range: [0.10, 0.20]
+  # Hazards of every kind on the lunar path: rocks, holes and craters.
+  obstacles:
+    kinds: [large_angular, ejecta_block, small_angular, aggregate, hole, crater]
+# No field data exist for the lunar scenes: their assumptions are in the
+# comments above, and the bumper's Roverscape unknowns do not apply.
+unknowns: []

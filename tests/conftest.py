@@ -26,10 +26,14 @@ class SceneKit:
 
     @staticmethod
     def variant(name: str, **overrides):
-        """A shipped scene on flat ground (``world: {seed: 0}``) with dotted
-        overrides, e.g. ``variant("pixl_dense", **{"leds.enabled": True})``."""
+        """A shipped scene on flat ground (``world: {seed: 0}``) with
+        incoherent dots (``camera.speckle: null``: the physics checks built
+        on it compare with incoherent optics; ``test_speckle.py`` turns it
+        on) and dotted overrides, e.g.
+        ``variant("pixl_dense", **{"leds.enabled": True})``."""
         raw = load(name).model_dump()
         raw["world"] = {"seed": 0}
+        raw["camera"]["speckle"] = None
         return with_overrides(raw, overrides)
 
     @staticmethod

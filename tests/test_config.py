@@ -25,7 +25,13 @@ def test_expected_scenes_ship():
 def test_day_and_night_differ_only_in_the_sun():
     day, night = load("bumper_day_1p2m").model_dump(), load("bumper_night_1p2m").model_dump()
     diff = {k for k in day if day[k] != night[k]}
-    assert diff == {"name", "description", "environment"}
+    # ... and in what their field tests leave unknown: the Sun's place by
+    # day, a night shutter longer than the day rule's.
+    assert diff == {"name", "description", "environment", "protocol", "unknowns"}
+    assert {k for k in day["protocol"] if day["protocol"][k] != night["protocol"][k]} == {"shutter_scale"}
+    day_unknowns = {u["name"] for u in day["unknowns"]}
+    night_unknowns = {u["name"] for u in night["unknowns"]}
+    assert day_unknowns ^ night_unknowns == {"sun_elevation", "sun_azimuth", "night_shutter_scale"}
     assert night["environment"] == {"body": "earth", "sun": None}
     assert day["environment"]["sun"]["spectrum"] == "spectrl2" and day["environment"]["sun"]["elevation_deg"] == 50
 

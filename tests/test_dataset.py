@@ -18,6 +18,7 @@ name: test_traverse
 camera:
   sensor: {{width_px: {w}, height_px: {h}}}
   lens: {{focal_length_mm: {f}}}
+  speckle: null
 world:
 {world}
 render: {{window_px: 10, laser_spp: 64, window_spp: 16}}
@@ -103,27 +104,103 @@ def test_truth_positions_are_the_rendered_dots(renderer, tmp_path, scene_dir):
     assert checked >= 25
 
 
-def test_hazard_label_follows_a_hand_placed_rock(renderer, tmp_path, scene_dir, scene_kit):
-    """Flat world, one 0.3 m ejecta block ahead: the frames before it are
-    clear, the frames whose swath holds it are hazards naming it, the
-    frames after are clear again, and the edges are flagged."""
+def _ray_distances(mesh, origins: np.ndarray, dirs: np.ndarray) -> np.ndarray:
+    """Distance along each ray to its first triangle of ``mesh`` (inf: no
+    hit), by the Moller-Trumbore test over every triangle (numpy)."""
+    tri = mesh.vertices[mesh.faces]
+    a, e1, e2 = tri[:, 0], tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    out = np.full(len(origins), np.inf)
+    for i, (o, d) in enumerate(zip(origins, dirs)):
+        p = np.cross(d, e2)
+        det = np.einsum("ij,ij->i", e1, p)
+        ok = np.abs(det) > 1e-12
+        inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+        s = o - a
+        u = np.einsum("ij,ij->i", s, p) * inv
+        q = np.cross(s, e1)
+        v = (q @ d) * inv
+        t = np.einsum("ij,ij->i", e2, q) * inv
+        hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0)
+        if hit.any():
+            out[i] = t[hit].min()
+    return out
+
+
+def _beams_hit(mesh, rover_y_m: float, fan_deg: float = 1.522, beams: int = 11) -> bool:
+    """Whether any of the bumper's beams meets ``mesh`` with the rover at
+    ``rover_y_m``, worked out here: the projector 0.26 m right of the
+    camera, which stands r cos(theta) = 1.2 cos 28 deg above flat ground;
+    the central beam along (0, sin theta, -cos theta); beam m turned by
+    m x 1.522 deg about the camera's y axis (grating orders: sin a_m =
+    m sin a_1); cast in numpy, not by the renderer."""
+    theta = math.radians(28.0)
+    z_axis = np.array([0.0, math.sin(theta), -math.cos(theta)])
+    x_axis = np.array([1.0, 0.0, 0.0])
+    origin = np.array([0.26, rover_y_m, 1.2 * math.cos(theta)])
+    s1 = math.sin(math.radians(fan_deg))
+    dirs = np.array([m * s1 * x_axis + math.sqrt(1 - (m * s1) ** 2) * z_axis
+                     for m in range(-(beams // 2), beams // 2 + 1)])
+    return bool(np.isfinite(_ray_distances(mesh, np.repeat(origin[None], beams, 0), dirs)).any())
+
+
+def test_hazard_labels_follow_a_hand_placed_rock(renderer, tmp_path, scene_dir):
+    """Flat world, one 0.3 m ejecta block 1.2 m ahead; 0.2 m between frames
+    (0.1 m/s at 0.5 Hz). Worked out here from the rock's own mesh:
+
+    * the paper's label: frame k is an obstacle frame when a beam (cast
+      here from the rig's geometry) meets the rock, whose top
+      stands >= 0.1 m; a transition when the rover 5 cm ahead or back
+      would be labelled otherwise;
+    * the swath label: the rock's surface stands >= 0.1 m somewhere in the
+      swath -- across the dots' flat-ground span, along 0.2 m centred on
+      the dots, which land r sin(theta) = 0.5634 m ahead of the rover.
+
+    Shifting either label by a frame, or the swath 3x deeper, fails it."""
+    from slsim.config import load_scene
+    from slsim.world import build_world
+
     world = ("  terrain_mesh: null\n  obstacles: null\n"
              "  rocks: [{rock_class: ejecta_block, position_m: [0.26, 1.2], size_m: 0.3, burial: 0}]")
-    scene = _scene_file(tmp_path, scene_dir, world=world)
-    code, out = _run(scene, "-o", tmp_path / "set", "--frames", 8)
+    path = _scene_file(tmp_path, scene_dir, world=world)
+    code, out = _run(path, "-o", tmp_path / "set", "--frames", 8)
     assert code == 0, out
     labels = [json.loads(line)["hazard"] for line in (tmp_path / "set" / "labels.jsonl").read_text().splitlines()]
-    flags = [lab["hazard"] for lab in labels]
-    assert not flags[0] and not flags[-1] and any(flags)
-    first, last = flags.index(True), len(flags) - 1 - flags[::-1].index(True)
-    assert all(flags[first:last + 1])  # one contiguous run
-    for lab in labels[first:last + 1]:
-        assert lab["obstacle"] == "rock_0" and lab["obstacle_class"] == "ejecta_block"
-        assert lab["max_height_m"] >= 0.1
-    for k, lab in enumerate(labels):
-        assert lab["transition"] == (k in (first - 1, first, last, last + 1))
-    clear = [lab for lab in labels if not lab["hazard"]]
-    assert all(abs(lab["max_height_m"]) < 1e-4 for lab in clear)  # flat ground elsewhere
+
+    rock = next(b for b in build_world(load_scene(path)).bodies if b.name == "rock_0").mesh
+    top = rock.bounds[1][2]
+    assert top >= 0.1
+    paper = [_beams_hit(rock, 0.2 * k) for k in range(8)]
+    moved = [[_beams_hit(rock, 0.2 * k + d) for d in (-0.05, 0.05)] for k in range(8)]
+    assert [lab["hazard"] for lab in labels] == paper
+    assert 0 < sum(paper) < 8
+    assert [lab["transition"] for lab in labels] == [any(m != p for m in mv) for p, mv in zip(paper, moved)]
+    for lab, hit in zip(labels, paper):
+        assert (lab["obstacle"], lab["obstacle_class"]) == (("rock_0", "ejecta_block") if hit else (None, None))
+        if hit:
+            assert lab["obstacle_height_m"] == pytest.approx(top, abs=1e-6) and lab["beams_on_obstacles"] >= 1
+
+    # The swath label, from the rock's surface sampled on a 5 mm grid.
+    gx, gy = np.meshgrid(np.arange(rock.bounds[0][0], rock.bounds[1][0], 0.005),
+                         np.arange(rock.bounds[0][1], rock.bounds[1][1], 0.005))
+    starts = np.column_stack([gx.ravel(), gy.ravel(), np.full(gx.size, 2.0)])
+    depth = _ray_distances(rock, starts, np.repeat([[0.0, 0.0, -1.0]], len(starts), 0))
+    tall = starts[2.0 - depth >= 0.1][:, :2]
+    spacing = 1.2 * math.tan(math.radians(1.522))
+    x_lo, x_hi = 0.26 - 5.5 * spacing, 0.26 + 5.5 * spacing  # outermost dots plus half a spacing
+    swath = []
+    for k in range(8):
+        y_dots = 0.2 * k + 1.2 * math.sin(math.radians(28.0))
+        across = (tall[:, 0] >= x_lo + 0.012) & (tall[:, 0] <= x_hi - 0.012)
+        deep = across & (np.abs(tall[:, 1] - y_dots) <= 0.1 - 0.012)
+        far = np.abs(tall[:, 1] - y_dots) > 0.1 + 0.012
+        assert deep.any() or far.all(), f"frame {k}: the rock's edge within a grid step of the swath's"
+        swath.append(bool(deep.any()))
+    assert [lab["swath"]["hazard"] for lab in labels] == swath
+    for lab in labels:
+        if lab["swath"]["hazard"]:
+            assert lab["swath"]["obstacle"] == "rock_0" and lab["swath"]["max_height_m"] >= 0.1
+        else:
+            assert abs(lab["swath"]["max_height_m"]) < 1e-4  # flat ground elsewhere
 
 
 def test_resume_after_a_kill_gives_the_same_bytes(renderer, tmp_path, scene_dir):

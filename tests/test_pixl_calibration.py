@@ -9,8 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from slsim.perception.pixl_calibration import (NAMES, fit_levenberg_marquardt, fit_nelder_mead,
-                                               model_centroids)
+from slsim.perception.pixl_calibration import NAMES, fit_levenberg_marquardt, fit_nelder_mead
 from slsim.physics.triangulation import closest_point_on_laser, laser_direction
 
 #: A PIXL-like rig: 40 mm baseline, laser toed in to cross the axis near
@@ -47,15 +46,36 @@ def test_a_sight_error_across_the_laser_costs_only_second_order():
     assert np.linalg.norm(in_plane - q) > 1e-6
 
 
+def _ray_cast_centroids(parameters, steps, step_m: float, focal_px: float) -> np.ndarray:
+    """The calibration's data made here, not by the model the fit uses: a
+    laser from (B_x, B_y, 0) aimed along (-tan beta_x, -tan beta_y, 1), a
+    flat target normal to the boresight whose distance grows by
+    step / cos(gamma) per stage step (seed 001 Sec VI), the lit point by
+    ray-plane intersection, then the pinhole through the camera at the origin."""
+    bx, by, beta_x, beta_y, z0, gamma = parameters
+    origin = np.array([bx, by, 0.0])
+    d = np.array([-math.tan(beta_x), -math.tan(beta_y), 1.0])
+    d /= np.linalg.norm(d)
+    normal = np.array([0.0, 0.0, 1.0])
+    out = []
+    for i in steps:
+        plane_z = z0 + i * step_m / math.cos(gamma)
+        t = (plane_z - origin @ normal) / (d @ normal)
+        q = origin + t * d
+        out.append(focal_px * q[:2] / q[2])
+    return np.array(out)
+
+
 def test_levenberg_marquardt_recovers_the_parameters_and_flags_gamma():
-    """Synthetic centroids with 0.2 px noise (the paper's 0.22 px residual):
+    """Ray-cast centroids (not the fit's own model) with 0.2 px noise (the
+    paper's 0.22 px residual):
     LM with gamma held at its true value recovers the other five within
     4 sigma of their reported sigmas, the rms residual is ~0.2 px, and the
     six-parameter Jacobian has rank 5 with its null direction in (B_x,
     B_y, Z_0, gamma) -- the stage angle trades against scale. Noise-free
-    data are fitted to 1e-9."""
+    data are fitted to 1e-9; a sign flipped in Eq. 16 fails it."""
     rng = np.random.default_rng(3)
-    exact = model_centroids(TRUE, STEPS, STEP_M, FOCAL_PX)
+    exact = _ray_cast_centroids(TRUE, STEPS, STEP_M, FOCAL_PX)
     start = TRUE * np.array([1.05, 0.9, 1.03, 0.95, 1.05, 1.0])
     clean = fit_levenberg_marquardt(exact, STEPS, STEP_M, FOCAL_PX, start)
     np.testing.assert_allclose(clean.parameters, TRUE, rtol=1e-9, atol=1e-12)
@@ -75,7 +95,7 @@ def test_nelder_mead_agrees_with_levenberg_marquardt():
     same residual (within 1e-3 px, never below LM's) and the same baseline
     (within 1 um: near gamma = 2 deg the free stage angle barely moves it)."""
     rng = np.random.default_rng(4)
-    noisy = model_centroids(TRUE, STEPS, STEP_M, FOCAL_PX) + rng.normal(0.0, 0.2, (len(STEPS), 2))
+    noisy = _ray_cast_centroids(TRUE, STEPS, STEP_M, FOCAL_PX) + rng.normal(0.0, 0.2, (len(STEPS), 2))
     start = TRUE * np.array([1.02, 0.95, 1.01, 0.97, 1.02, 1.0])
     lm = fit_levenberg_marquardt(noisy, STEPS, STEP_M, FOCAL_PX, start)
     nm = fit_nelder_mead(noisy, STEPS, STEP_M, FOCAL_PX, start)

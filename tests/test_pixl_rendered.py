@@ -63,19 +63,38 @@ def test_centroids_reach_the_cramer_rao_bound_without_speckle():
 
 
 def test_a_rendered_calibration_sweep_recovers_the_rig():
-    """Nine stage positions 2.5 mm apart over 20-40 mm at 64 spp: the
-    residuals beat the paper's (0.22 px, 15.85 um), the rank check finds
-    the stage angle unobservable, and each beam's fitted baseline and
-    angle agree with the rendered rig's within 4 of their own sigmas."""
-    scene = load("pixl_dense")
-    run = run_calibration(scene, StageSweep(step_m=2.5e-3, seed=3), laser_spp=64)
+    """A rig built off its design -- baseline 0.4 mm long, lasers toed in
+    0.25 deg less -- swept over nine stage positions 2.5 mm apart (20-40
+    mm, 64 spp), identified and fitted from the nominal design: the
+    residuals beat the paper's 0.224 px and 15.85 um, the rank check finds
+    the stage angle unobservable, and every beam's B_x, B_y, beta_x and
+    beta_y land on the built rig's within 4 of their own sigmas, while the
+    design the fit started from misses the logged spots by more than ten
+    times the fit's residual."""
+    from support import with_overrides
+
+    nominal = load("pixl_dense")
+    raw = nominal.model_dump()
+    built = with_overrides(raw, {"rig.baseline_m": nominal.rig.baseline_m + 0.4e-3,
+                                 "projectors.0.toe_in_x_deg": nominal.projectors[0].toe_in_x_deg - 0.25})
+    assert built.projectors[0].name == "dense"
+    run = run_calibration(built, StageSweep(step_m=2.5e-3, seed=3), laser_spp=64, nominal=nominal)
     r = run.report()
-    assert r["centroid_residual_px"] < 0.5 and r["distance_residual_um"] < 50
+    assert r["centroid_residual_px"] < 0.224 and r["distance_residual_um"] < 15.85
     assert r["rank"] == 5 and abs(r["unobservable"][0]["gamma_rad"]) > 0.99
-    for fit, truth in zip(run.lm.fits, run.truth_lines):
+    from slsim.perception.pixl_calibration import model_centroids
+
+    for k, (fit, truth, design) in enumerate(zip(run.lm.fits, run.truth_lines, run.design_beams)):
         p, s = fit.parameters, fit.sigmas
-        assert abs(p[0] - truth.baseline_x_m) < 4 * s[0] + 1e-6
-        assert abs(p[2] - truth.beta_x_rad) < 4 * s[2] + 1e-6
+        for j, want in enumerate((truth.baseline_x_m, truth.baseline_y_m, truth.beta_x_rad, truth.beta_y_rad)):
+            assert abs(p[j] - want) < 4 * s[j] + 1e-7, (k, j, p[j], want, s[j])
+        # The design's track misses the logged spots by pixels; the fit's by its residual.
+        logged = run.measured_px[:, k]
+        ok = np.all(np.isfinite(logged), axis=1)
+        start = [design.baseline_x_m, design.baseline_y_m, design.beta_x_rad, design.beta_y_rad,
+                 run.depth_start_m, run.gamma_rad]
+        off = model_centroids(start, run.steps, run.step_m, run.calibration.focal_px) - logged
+        assert np.sqrt(np.mean(np.sum(off[ok] ** 2, axis=1))) > 10 * fit.residual_px
     nm = r["solvers"]["nelder-mead"]
     assert nm["centroid_residual_px"] == pytest.approx(r["centroid_residual_px"], rel=1e-3)
 

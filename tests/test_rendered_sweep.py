@@ -57,7 +57,7 @@ def test_the_design_answers_interval_covers_the_true_power_as_often_as_it_claims
         a = power_for_rate(powers, hits, [40] * len(powers), 0.9)
         inside += bool(a["power_low_w"] <= truth <= (a["power_high_w"] if np.isfinite(a["power_high_w"]) else 1e9))
         estimates.append(a["power_w"])
-    assert inside / 300 >= 0.88
+    assert inside / 300 >= 0.93
     assert np.nanmedian(estimates) == pytest.approx(truth, rel=0.15)
     assert power_for_rate(powers, [40] * 16, [40] * 16, 0.9)["bound"] == "below"
     assert power_for_rate(powers, [0] * 16, [40] * 16, 0.9)["bound"] == "above"
@@ -154,7 +154,8 @@ def small_sweep(scene_kit):
     pytest.importorskip("mitsuba")
     from slsim.pipeline.rendered_sweep import RenderedSweep, RenderedSweepRequest
 
-    scene = _small(scene_kit)
+    # Incoherent dots: Eq. 1 and the closed form know no speckle.
+    scene = _small(scene_kit, **{"camera.speckle": None})
     grid = SweepGrid((0.01, 0.03, 0.1), (660.0, 760.0))
     sweep = RenderedSweep(scene, grid, RenderedSweepRequest(frames=2, seed=4))
     records = [sweep.score_frame(i) for i in range(2)]
@@ -163,21 +164,67 @@ def small_sweep(scene_kit):
     return scene, grid, sweep, records
 
 
+def _peak_pixel_fraction(dx_px: float, dy_px: float, wx_px: float, wy_px: float, lam_n_px: float,
+                         sub: int = 16, half: int = 6) -> float:
+    """Share of a dot's energy in its brightest pixel, worked out here: an
+    elliptical Gaussian of 1/e^2 radii (wx, wy) [px] centred at (dx, dy)
+    in [0, 1)^2 of a pixel, convolved with the Airy pattern of a circular pupil
+    (lambda N in pixels), integrated over pixels (scipy's J1, numpy)."""
+    from scipy.signal import fftconvolve
+    from scipy.special import j1
+
+    x = (np.arange(-half * sub, half * sub) + 0.5) / sub
+    xx, yy = np.meshgrid(x, x)
+    spot = np.exp(-2 * ((xx - dx_px) ** 2 / wx_px**2 + (yy - dy_px) ** 2 / wy_px**2))
+    v = np.pi * np.hypot(xx, yy) / lam_n_px
+    airy = np.where(v > 1e-9, (2 * j1(v) / np.where(v > 1e-9, v, 1.0)) ** 2, 1.0)
+    img = fftconvolve(spot / spot.sum(), airy / airy.sum(), mode="same")
+    return float(img.reshape(2 * half, sub, 2 * half, sub).sum(axis=(1, 3)).max())
+
+
 @pytest.mark.render
 @pytest.mark.slow
 def test_rendered_contrast_is_linear_in_power_and_near_eq_1(small_sweep):
     """The measured contrast's C - 1 is exactly proportional to the power
-    (passes are linear in it). Against the closed form: the closed form
-    takes the dot's peak irradiance on a flat plane, while a pixel of this
-    half-size sensor sees 3.2 mm of ground against the beam's 1.5 mm waist,
-    through the f/5.6 PSF, so the rendered peak pixel holds a fraction of
-    it (0.25-1.2 allowed); that fraction is geometry and hardly changes
-    with the line, so the ratio between 760 and 660 nm -- QE, albedo, the
-    Sun's spectrum, the tracking filter -- must match the closed form's to
-    10 %."""
+    (passes are linear in it). Against the closed form, which averages a
+    centred spot over the pixel's footprint normal to the line of sight,
+    with no PSF: the rendered peak pixel holds the share of the dot that
+    this test predicts from the geometry -- the beam's 1/e^2 radius
+    sqrt(w0^2 + (theta z)^2) at 1.2 m, stretched 1 / cos(i) along the
+    ground and foreshortened as the camera sees it, each dot at its own
+    ray-cast sub-pixel place, through the f/5.6 Airy pattern and the
+    pixel -- times cos(e) / cos(i) (a Lambertian spot's energy). That
+    prediction holds the measured ratio to 10 % at both lines; the ratio
+    between 760 and 660 nm -- QE, albedo, the Sun's spectrum, the tracking
+    filter -- matches the closed form's to 10 %."""
+    import math
+
+    from scipy.special import erf
+
     from slsim.design.sweep import analytic_sweep
+    from slsim.pipeline.traverse import posed_rig
+    from slsim.render.raycast import cast_all_dots
 
     scene, grid, sweep, _ = small_sweep
+    th = math.radians(scene.rig.pitch_deg)
+    cam = np.array([0.0, 0.0, 1.2 * math.cos(th)])
+    los = cam - np.array([0.26, 1.2 * math.sin(th), 0.0])
+    r_cam = float(np.linalg.norm(los))
+    los /= r_cam
+    px_m = scene.camera.sensor.pixel_pitch_x_um * 1e-6
+    scale = scene.camera.lens.focal_length_mm * 1e-3 / r_cam / px_m  # ground metres -> pixels
+    w = math.hypot(1.5e-3, 1.0e-3 * 1.2)
+    # Foreshortening of ground x and ground y as seen along the line of sight.
+    wx = w * scale * math.sqrt(1 - los[0] ** 2)
+    wy = w / math.cos(th) * scale * math.sqrt(1 - los[1] ** 2)
+    centred = erf(math.sqrt(2) * 0.5 / (w * scale)) ** 2  # the closed form's box average, in pixel shares
+    m = sweep.maker
+    places = []
+    for i in range(2):
+        rover = m.rover(i)
+        m.rs.set_pose(posed_rig(m.body_pose, rover))
+        for t in cast_all_dots(m.rs, (rover.position_m, rover.rotation()[:, 2])).values():
+            places += [(u % 1, v % 1) for (u, v), seen in zip(t.pixel_uv, t.visible) if seen]
     analytic = {(r["wavelength_nm"], r["laser_power_w"]): r["contrast_ratio"] for r in analytic_sweep(scene, grid)}
     measured = {}
     for lam in grid.wavelengths_nm:
@@ -188,7 +235,10 @@ def test_rendered_contrast_is_linear_in_power_and_near_eq_1(small_sweep):
         assert np.allclose(k, k[0], rtol=1e-9)
         measured[lam] = np.median(c[0, finite]) - 1
         ratio = measured[lam] / (analytic[(lam, grid.powers_w[0])] - 1)
-        assert 0.25 < ratio < 1.2, (lam, ratio)
+        lam_n_px = lam * 1e-9 * scene.camera.lens.f_number / px_m
+        share = np.median([_peak_pixel_fraction(dx, dy, wx, wy, lam_n_px) for dx, dy in places])
+        predicted = los[2] / math.cos(th) * share / centred
+        assert ratio == pytest.approx(predicted, rel=0.10), (lam, ratio, predicted)
     p0 = grid.powers_w[0]
     expected = (analytic[(760.0, p0)] - 1) / (analytic[(660.0, p0)] - 1)
     assert measured[760.0] / measured[660.0] == pytest.approx(expected, rel=0.1)

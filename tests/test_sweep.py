@@ -114,3 +114,63 @@ def test_two_laser_powers_give_identical_frames_where_the_laser_adds_no_light():
     dark = laser == 0
     assert np.array_equal(lo[dark], hi[dark])
     assert (hi[~dark].astype(int) >= lo[~dark]).all() and (hi[~dark] > lo[~dark]).mean() > 0.9
+
+
+def test_the_bumpers_centre_dot_contrast_is_eq1_typed_out():
+    """Seed 000 Eq. 1 for bumper_day_1p2m's centre dot, every term written
+    out here (as test_budget.py does for PIXL):
+
+    * geometry: camera r cos(theta) = 1.2 cos 28 deg above flat ground, the
+      projector 0.26 m to its right; the centre beam, parallel to the
+      optical axis, meets the ground 1.2 m from the projector at 28 deg
+      incidence, at (0.26, r sin theta), seen from range |camera - dot|;
+    * laser: 50 mW x 0.7 x 0.9 / 11 beams, a Gaussian of 1/e^2 radius
+      sqrt(w0^2 + (theta_div z)^2) averaged over the pixel's footprint
+      p r_c / f (erf per axis), reflected by the 8 % Lambertian gravel
+      (rho cos i / pi), through the 1 nm (FWHM) Gaussian line;
+    * Sun: pvlib's SPECTRL2 at 40 deg zenith, direct normal times
+      cos 40 deg plus the diffuse horizontal, times rho / pi;
+    * both through QE x filter x lens x lambda / hc and the etendue.
+
+    Both sides agree to 1e-6; the tolerance is 1e-3, so scaling the Earth
+    Sun by 0.7 or 1.15 fails it."""
+    import math
+
+    import pvlib
+    from reference import electrons_per_joule, pixel_etendue_m2_sr
+    from scipy.special import erf
+
+    scene = load("bumper_day_1p2m")
+    th = math.radians(28.0)
+    cam = np.array([0.0, 0.0, 1.2 * math.cos(th)])
+    dot = np.array([0.26, 1.2 * math.sin(th), 0.0])
+    r_cam = float(np.linalg.norm(cam - dot))
+    g = pixel_etendue_m2_sr(scene)
+    rho = 0.08
+
+    p_beam = 0.050 * 0.7 * 0.9 / 11
+    w = math.hypot(1.5e-3, 1.0e-3 * 1.2)
+    box = 4.65e-6 * r_cam / 3.5e-3
+    e_pixel = p_beam * erf(box / (math.sqrt(2) * w)) ** 2 / box**2
+    sigma = 1.0 / (2 * math.sqrt(2 * math.log(2)))
+    lw = np.linspace(660.0 - 8, 660.0 + 8, 3201)
+    line = np.exp(-0.5 * ((lw - 660.0) / sigma) ** 2) / (sigma * math.sqrt(2 * math.pi))
+    laser = g * e_pixel * rho * math.cos(th) / math.pi * np.trapezoid(line * electrons_per_joule(scene, lw), lw)
+
+    atm = scene.environment.sun.atmosphere
+    out = pvlib.spectrum.spectrl2(
+        apparent_zenith=40.0, aoi=40.0, surface_tilt=0.0, ground_albedo=atm.ground_albedo,
+        surface_pressure=atm.surface_pressure_pa, relative_airmass=pvlib.atmosphere.get_relative_airmass(40.0),
+        precipitable_water=atm.precipitable_water_cm, ozone=atm.ozone_atm_cm,
+        aerosol_turbidity_500nm=atm.aerosol_turbidity_500nm, dayofyear=atm.day_of_year)
+    wl = np.arange(300.0, 1200.0, 0.1)
+    spec_nm = np.asarray(out["wavelength"], float)
+    dni = np.interp(wl, spec_nm, np.ravel(out["dni"]), left=0.0, right=0.0)
+    dhi = np.interp(wl, spec_nm, np.ravel(out["dhi"]), left=0.0, right=0.0)
+    sun = g * np.trapezoid(rho / math.pi * (math.cos(math.radians(40.0)) * dni + dhi)
+                           * electrons_per_joule(scene, wl), wl)
+
+    row = analytic_sweep(scene, SweepGrid((0.050,), (660.0,)))[0]
+    assert row["laser_rate_e_per_s"] == pytest.approx(laser, rel=1e-3)
+    assert row["sun_rate_e_per_s"] == pytest.approx(sun, rel=1e-3)
+    assert row["contrast_ratio"] == pytest.approx(1 + laser / sun, rel=1e-3)

@@ -127,31 +127,47 @@ def test_distance_to_the_path_is_exact(traverse):
     assert np.all(exact <= brute + 1e-9) and np.all(brute - exact < 1.5e-3)
 
 
-def test_obstacles_line_the_path_at_the_spacing_their_share_asks_for(scene_kit):
-    """Over 400 m of straight path: every obstacle lies within half the swath
-    of the path and clear of the start; their number per metre is w / C^2
-    (each cell keeps its candidate with probability w C / C^2 per C of
-    path; binomial variance, 4 sigma); C follows the share formula."""
+def test_obstacles_line_the_dots_path_and_not_the_rovers(scene_kit):
+    """Over 400 m of straight path every obstacle lies within half the swath
+    of the line the dots sweep -- 0.26 m right of the rover's path, where
+    the projector is -- and clear of the start; all kinds and heights occur."""
     scene = _coarse(**{"world.obstacles": {"share": 0.35}})
     field = ObstacleField(scene)
-    w = scene.hazard.swath_width_m
-    step = scene.traverse.speed_m_per_s / scene.traverse.frame_rate_hz
-    c = field.cell_m
-    assert c == pytest.approx(cell_size_m(scene))
-    extent = 0.5 * sum(scene.world.obstacles.height_range_m) * np.mean([1.95, 1.98, 1.85, 2.36, 3.0, 3.1])
-    assert 1 - math.exp(-w * (step + extent) / c**2) == pytest.approx(0.35)
-    found = [field.in_cell(p, q) for q in range(int(400 / c) + 1) for p in (-1, 0)]
-    found = [o for o in found if o is not None and o.y_m <= 400]
+    w, c = scene.hazard.swath_width_m, field.cell_m
+    found = [field.in_cell(p, q) for q in range(int(400 / c) + 1) for p in range(-2, 3)]
     found = [o for o in found if o is not None]
-    assert all(abs(o.x_m) <= w / 2 and math.hypot(o.x_m, o.y_m) >= 1.0 for o in found)
-    rows = (400 - scene.world.obstacles.clearance_m) / c  # cell rows clear of the start
-    p_keep = w / 2 / c  # per cell of the two beside the path
-    want = 2 * rows * p_keep
-    assert abs(len(found) - want) < 4 * math.sqrt(2 * rows * p_keep * (1 - p_keep)) + 2
-    kinds = {o.kind for o in found}
-    assert kinds == set(scene.world.obstacles.kinds)
-    for o in found:
-        assert scene.world.obstacles.height_range_m[0] <= o.height_m <= scene.world.obstacles.height_range_m[1]
+    assert len(found) > 200
+    assert all(abs(o.x_m - 0.26) <= w / 2 and math.hypot(o.x_m, o.y_m) >= 1.0 for o in found)
+    assert min(o.x_m for o in found) > 0.26 - w / 2 and max(o.x_m for o in found) > 0.26 + 0.4 * w / 2
+    assert {o.kind for o in found} == set(scene.world.obstacles.kinds)
+    lo, hi = scene.world.obstacles.height_range_m
+    assert all(lo <= o.height_m <= hi for o in found)
+
+
+@pytest.mark.render
+@pytest.mark.slow
+def test_the_share_of_obstacle_frames_is_the_share_asked_for(renderer):
+    """1,000 frames (200 m) of labels alone, no render: the share of frames
+    whose beams land on an obstacle (the paper's label) is the requested
+    35 %, within 3 sigma (the spread of batch means: frames come in runs,
+    so they are not independent tosses). Doubling the cells' area fails it."""
+    from slsim.pipeline.dataset import DatasetRequest, FrameMaker, segment_of
+
+    scene = _coarse(**{"world.rocks": [], "world.rock_field.density_per_m2": 0.0,
+                       "world.obstacles": {"share": 0.35}})
+    n = 1000
+    maker = FrameMaker(scene, DatasetRequest(frames=n))
+    flags = []
+    for i in range(n):
+        maker.enter(segment_of(scene.traverse, i))
+        flags.append(maker.paper_label(maker.rover(i))[0].hazard)
+    f = np.array(flags[8:992], float)  # the first 1 m is kept clear
+    # Frames come in runs, so the share's spread is that of 24 batch means
+    # of 41 frames (each far longer than a run), not of 984 coin tosses.
+    batches = f.reshape(24, 41).mean(axis=1)
+    sigma = float(np.std(batches, ddof=1)) / math.sqrt(len(batches))
+    assert sigma < 0.03
+    assert abs(f.mean() - 0.35) < 3 * sigma, (f.mean(), sigma)
 
 
 def test_the_flat_world_stays_the_exact_plane():

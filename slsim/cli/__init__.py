@@ -349,6 +349,7 @@ def dataset(
     except ValueError as exc:
         _fail(str(exc))
     _check_crop(scene, cfg, request)
+    cfg, request = _with_protocol(scene, cfg, request)
     try:
         check_dataset_dir(out, cfg, request)
     except (ValueError, OutputError) as exc:
@@ -432,7 +433,30 @@ def _check_crop(path: Path, cfg, request) -> None:
     _warn_crop_metering(path, cfg, crop)
 
 
+def _with_protocol(path: Path, cfg, request):
+    """The scene and request a set is made with under the scene's protocol
+    (:mod:`slsim.pipeline.protocol`: its fixed shutter, metered on clear
+    frames, and its motion blur), saying what it set."""
+    from slsim.pipeline.protocol import apply_protocol, meter
+
+    with _run_failures():
+        try:
+            fixed, request = apply_protocol(cfg, request)
+        except ValueError as exc:
+            _fail(f"{path}: protocol: {exc}")
+    if fixed is not cfg:
+        m = meter(cfg, request.crop).to_record()
+        blur = f", motion blur over it" if request.motion_blur_s else ""
+        typer.echo(f"slsim: protocol: {path}: shutter {fixed.camera.detector.exposure_s * 1e3:.4g} ms (the median "
+                   f"peak of {m['dots']} dots on clear ground at {cfg.protocol.target_dn:g} DN"
+                   f"{'' if cfg.protocol.shutter_scale == 1 else f', x{cfg.protocol.shutter_scale:g}'}){blur}",
+                   err=True)
+    return fixed, request
+
+
 def _warn_crop_metering(path: Path, cfg, crop) -> None:
+    if cfg.protocol is not None and cfg.protocol.shutter == "dots_at_target":
+        return  # one fixed shutter, metered on whole dots
     if crop is not None and cfg.camera.detector.exposure_s is None:
         typer.echo(f"slsim: warning: --crop: {path}: camera.detector.exposure_s is null, so auto-exposure meters "
                    "the crop, not the whole frame (a cropped frame can be brighter than the whole one); set a "
@@ -545,3 +569,4 @@ def main() -> None:
 from slsim.cli import score as _score_commands  # noqa: E402,F401
 from slsim.cli import pixl as _pixl_commands  # noqa: E402,F401
 from slsim.cli import sweep as _sweep_commands  # noqa: E402,F401
+from slsim.cli import field as _field_commands  # noqa: E402,F401

@@ -9,7 +9,7 @@ from typing import List, Optional
 
 import typer
 
-from slsim.cli import CropOpt, JsonOpt, _check_crop, _fail, _load, _print_json, _run_failures, app
+from slsim.cli import CropOpt, JsonOpt, _check_crop, _fail, _load, _print_json, _run_failures, _with_protocol, app
 
 REGRESSED = 1
 
@@ -251,6 +251,7 @@ def fig13(
     from slsim.scoring.harness import builtin_detector, score_set, scores_to_dict
     from slsim.scoring.sweeps import plot_sweeps, sweep_set
     from slsim.config.unknowns import fitted_to
+    from slsim.pipeline.protocol import protocol_threshold
     from slsim.scoring.agreement import Agreement, agreement_table, fig13_document
     from slsim.scoring.confusion import PAPER_FIG13
     from slsim.scoring.table import fig13_table
@@ -274,6 +275,7 @@ def fig13(
         except ValueError as exc:
             _fail(str(exc))
         _check_crop(path, cfg, request)
+        cfg, request = _with_protocol(path, cfg, request)
         try:
             check_dataset_dir(out / name, cfg, request)
         except OutputError as exc:
@@ -288,9 +290,10 @@ def fig13(
                 task = bar.add_task("frames", total=request.frames)
                 run_dataset(cfg, out / name, request, progress=lambda d, t: bar.update(task, completed=d))
             sweep = sweep_set(out / name, params)
-            if threshold is None and sweep.best_threshold_dn() != params.threshold_dn:
+            if threshold is None and protocol_threshold(cfg) is None and sweep.best_threshold_dn() != params.threshold_dn:
                 sweep = sweep_set(out / name, replace(params, threshold_dn=sweep.best_threshold_dn()))
-            mine = replace(params, threshold_dn=threshold if threshold is not None else sweep.best_threshold_dn())
+            fixed_t = threshold if threshold is not None else protocol_threshold(cfg)
+            mine = replace(params, threshold_dn=fixed_t if fixed_t is not None else sweep.best_threshold_dn())
             chosen[name] = mine.threshold_dn
             sweeps.append(sweep)
             scores[name] = score_set(out / name, builtin_detector(mine))

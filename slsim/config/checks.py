@@ -80,7 +80,9 @@ def scene_problems(scene: Scene) -> list[tuple[tuple, str]]:
     if scene.world.target is not None and scene.world.terrain_mesh is not None:
         problems.append((("world", "target"), "a scene has a PIXL target or a terrain mesh, not both "
                          "(set world.terrain_mesh: null)"))
-    problems += _obstacle_problems(scene) + _speckle_problems(scene)
+    problems += _obstacle_problems(scene)
+    if not any(loc[0] == "projectors" and loc[-1] == "wavelength_nm" for loc, _ in problems):
+        problems += _speckle_problems(scene)  # a wavelength refused already says enough
     need, have = render_memory_bytes(scene), physical_memory_bytes()
     if have and need > have:
         s, n = scene.camera.sensor, len(_pass_names(scene))
@@ -105,6 +107,8 @@ def _speckle_problems(scene: Scene) -> list[tuple[tuple, str]]:
         return [(loc, "speckle is the coherent image through the pupil: it needs camera.psf with diffraction on")]
     pitch = max(scene.camera.sensor.pixel_pitch_x_um, scene.camera.sensor.pixel_pitch_y_um)
     for p in scene.projectors:
+        if p.wavelength_nm < 100:
+            continue  # micrometres by mistake: the unit warning says so, not a speckle sampling problem
         lam_n = p.wavelength_nm * 1e-3 * scene.camera.lens.f_number
         need = 2 * pitch / lam_n
         if psf.supersample < need:

@@ -204,7 +204,7 @@ def _format_loc(loc: tuple) -> str:
 
 
 _UNION_MEMBER_TAGS = {"float", "str", "int", "bool", "row", "grid", "Sun", "LedBank", "Hazard",
-                      "none", "constrained-float"}
+                      "none", "constrained-float", "Protocol"}
 
 
 def _clean_loc(loc: tuple) -> tuple:

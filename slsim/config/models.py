@@ -659,7 +659,8 @@ class Obstacles(Strict):
     The plane is cut into square cells of a side chosen from ``share``
     (:mod:`slsim.world.obstacles`); each cell draws one candidate at a
     uniform position and keeps it when it lies within half the hazard
-    swath (``hazard.swath_width_m``) of the traverse's path and at least
+    swath (``hazard.swath_width_m``) of the line the dots sweep (the
+    traverse's path moved right by the central dot's offset) and at least
     ``clearance_m`` from its start. ``height_range_m`` is how far a rock
     stands out of the ground or how deep a hole or crater goes below it.
     Obstacles need a terrain mesh: the flat-world route
@@ -837,6 +838,34 @@ class Hazard(Strict):
     contrast_threshold: Annotated[Float, Field(gt=1)] = 2.0
 
 
+class Protocol(Strict):
+    """How seed 000's field experiment was run (Sec V-VI), as
+    ``slsim fig13``, ``slsim dataset`` and ``slsim sweep --rendered`` apply
+    it (:mod:`slsim.pipeline.protocol`).
+
+    ``shutter``: ``dots_at_target`` fixes one shutter per condition, set
+    once so the laser dots on clear ground reach ``target_dn`` (90 % of
+    full scale, 230 of 255, Sec V): the median over the seen dots of
+    ``metering_frames`` clear frames of each dot's brightest noise-free
+    pixel, times ``shutter_scale`` (1 by day; a night shutter longer than
+    the rule is an unknown of the night scene). ``auto`` meters every frame
+    (``camera.detector.auto_exposure``). A fixed
+    ``camera.detector.exposure_s`` overrides either.
+    ``motion_blur``: the rover moves while the shutter is open (the night
+    test's false-negative source, Sec VI).
+    ``threshold_dn``: ``f1_best``, each condition's F1-best binary
+    threshold of the Fig. 11 sweep (how the paper chose its day and night
+    T), or a fixed number.
+    """
+
+    shutter: Literal["dots_at_target", "auto"] = "dots_at_target"
+    target_dn: Positive = 230.0
+    shutter_scale: Annotated[Float, Field(ge=1)] = 1.0
+    metering_frames: Annotated[Int, Field(ge=1, le=64)] = 4
+    motion_blur: Bool = True
+    threshold_dn: Union[Literal["f1_best"], Positive] = "f1_best"
+
+
 class Unknown(Strict):
     """An input the seed papers do not give (README, "Field validation"):
     its prior range, where that range comes from, and whether the value the
@@ -888,6 +917,8 @@ class Scene(Strict):
     hazard: Hazard | None = None
     world: World = World()
     render: Render = Render()
+    #: The field experiment's protocol (None: per-frame auto-exposure, no rule).
+    protocol: Protocol | None = None
     #: Inputs no seed paper gives, with their priors and status (provenance).
     unknowns: list[Unknown] = []
 

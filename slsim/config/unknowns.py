@@ -8,8 +8,9 @@ A field path is dotted; a list item is chosen by its ``name``
 
 from __future__ import annotations
 
-import math
 from typing import Any
+
+from pydantic import BaseModel
 
 
 class UnknownError(ValueError):
@@ -25,16 +26,19 @@ def _step(node: Any, key: str, path: str) -> Any:
             return node[int(key)]
         names = [getattr(i, "name", None) for i in node]
         raise UnknownError(f"{path}: no item {key!r} (items: {', '.join(map(str, names))})")
-    if node is None or not hasattr(node, "model_fields") or key not in type(node).model_fields:
+    if not isinstance(node, BaseModel) or key not in type(node).model_fields:
         raise UnknownError(f"{path}: {key!r} is not a field here")
     return getattr(node, key)
 
 
-def get_field(scene, path: str) -> float:
-    """The number at ``path`` in ``scene``."""
+def get_field(scene, path: str) -> float | None:
+    """The number at ``path`` in ``scene``; None when a section on the way
+    is switched off (``camera.speckle: null``: the input is not modelled)."""
     node = scene
     for key in path.split("."):
         node = _step(node, key, path)
+        if node is None:
+            return None
     if isinstance(node, bool) or not isinstance(node, (int, float)):
         raise UnknownError(f"{path}: not a number ({node!r})")
     return float(node)
@@ -66,6 +70,8 @@ def with_values(scene, values: dict[str, float]):
             raise UnknownError(f"unknowns: no unknown {name!r} (known: {', '.join(known) or 'none'})")
         for path in known[name].fields:
             current = get_field(scene, path)
+            if current is None:
+                raise UnknownError(f"{path}: switched off in this scene (a section on the way is null)")
             _set(data, path.split("."), int(round(value)) if isinstance(current, int) and
                  float(current).is_integer() and float(value).is_integer() else float(value), path)
     return type(scene).model_validate(data)
@@ -80,19 +86,19 @@ def unknown_value(scene, name: str) -> float:
 
 
 def check_unknowns(scene) -> None:
-    """Every unknown's fields name numbers of the scene that hold one value
-    (raises ValueError naming the unknown)."""
+    """Every unknown's fields name numbers of the scene (raises ValueError
+    naming the unknown). Fields set together may hold different values in
+    a scene (an elliptical beam); the unknown's value is its first field's."""
     names = [u.name for u in scene.unknowns]
     dupes = sorted({n for n in names if names.count(n) > 1})
     if dupes:
         raise ValueError(f"unknowns: names must be unique, repeated: {', '.join(dupes)}")
     for u in scene.unknowns:
         try:
-            values = [get_field(scene, p) for p in u.fields]
+            for p in u.fields:
+                get_field(scene, p)
         except UnknownError as exc:
             raise ValueError(f"unknowns {u.name}: {exc}") from None
-        if any(not math.isclose(v, values[0], rel_tol=1e-12) for v in values):
-            raise ValueError(f"unknowns {u.name}: its fields hold different values ({values})")
 
 
 def fitted_to(scene, condition: str) -> bool:

@@ -29,7 +29,8 @@ from typing import Callable
 import numpy as np
 
 from slsim.config.models import Scene
-from slsim.pipeline.hazard import HazardLabel, frame_swath, hazard_label
+from slsim.pipeline.hazard import (TRANSITION_M, HazardLabel, PaperLabel, dots_on_obstacles, frame_swath,
+                                   hazard_label)
 from slsim.pipeline.lit_region import beams_only, lit_region
 # What a set is, its seeds and its files (re-exported: they were born here).
 from slsim.pipeline.sets import (DatasetRequest, check_dataset_dir, finish_set, frame_seeds, identity,  # noqa: F401
@@ -173,6 +174,23 @@ class FrameMaker:
         return hazard_label(heights, surfaces, surface_points, h,
                             lambda p, n: self.rs.world.classify(p, n, reach=True))
 
+    def paper_label(self, rover: RoverPose) -> tuple[PaperLabel, bool]:
+        """The paper's label of the rover at ``rover`` and whether it is a
+        transition (:mod:`slsim.pipeline.hazard`): the beams cast at its
+        pose and :data:`~slsim.pipeline.hazard.TRANSITION_M` ahead and back."""
+        from slsim.render.motion import translated_pose
+        from slsim.render.raycast import cast_beams
+
+        h = self.scene.hazard.min_obstacle_height_m if self.scene.hazard else math.inf
+        pose = posed_rig(self.body_pose, rover)
+
+        def at(p) -> PaperLabel:
+            return dots_on_obstacles(*cast_beams(self.rs, p), self.rs.world, h)
+
+        mine = at(pose)
+        moved = [at(translated_pose(pose, s * TRANSITION_M, rover.heading_deg)).hazard for s in (-1.0, 1.0)]
+        return mine, any(m != mine.hazard for m in moved)
+
     def _passes(self, rover: RoverPose, render_seed: int):
         from slsim.render.motion import motion_blurred_passes
         from slsim.render.passes import render_passes
@@ -183,6 +201,21 @@ class FrameMaker:
             return motion_blurred_passes(self.rs, blur, speed, self.request.motion_method, render_seed,
                                          heading_deg=rover.heading_deg, ground_plane=plane)
         return render_passes(self.rs, seed=render_seed, ground_plane=plane)
+
+    def _mid_exposure_truth(self, rover: RoverPose) -> tuple[dict, dict]:
+        """:meth:`truth_images` where the dots' truth is taken: at
+        mid-exposure when the frame is motion-blurred."""
+        from slsim.render.motion import translated_pose
+
+        blur, speed = self.request.motion_blur_s, self.scene.traverse.speed_m_per_s
+        if not (blur and speed > 0):
+            return self.truth_images()
+        start = self.rs.pose
+        try:
+            self.rs.set_pose(translated_pose(start, speed * blur / 2, rover.heading_deg))
+            return self.truth_images()
+        finally:
+            self.rs.set_pose(start)
 
     def truth_images(self) -> tuple[dict, dict]:
         """Per-pixel depth and object id at the current pose, and the ids'
@@ -212,9 +245,10 @@ class FrameMaker:
         self.rs.set_pose(posed_rig(self.body_pose, rover))
         render_seed, noise_seed = frame_seeds(self.request.seed, index)
         passes = self._passes(rover, render_seed)
-        mine = self.label(index)
-        # An obstacle's edge: the previous or the next frame is labelled otherwise.
-        transition = any(self.label(j).hazard != mine.hazard for j in (index - 1, index + 1) if j >= 0)
+        swath = self.label(index)
+        # The swath label's edge: the previous or the next frame is labelled otherwise.
+        swath_edge = any(self.label(j).hazard != swath.hazard for j in (index - 1, index + 1) if j >= 0)
+        paper, transition = self.paper_label(rover)
         sun = self.scene.environment.sun
         dots = {}
         for name, t in passes.dots.items():
@@ -226,14 +260,14 @@ class FrameMaker:
                       "pitch_deg": rover.pitch_deg, "roll_deg": rover.roll_deg},
             "sun": None if sun is None else {"elevation_deg": sun.elevation_deg, "azimuth_deg": sun.azimuth_deg},
             "exposure_s": None,  # set by expose()
-            "hazard": mine.to_record(transition),
+            "hazard": paper.to_record(transition, swath.to_record(swath_edge)),
             "dots": dots,
         }
         if self.crop is not None:
             record["crop"] = self.crop.to_record()
         truth = None
         if self.request.truth_images:
-            truth, record["truth_objects"] = self.truth_images()
+            truth, record["truth_objects"] = self._mid_exposure_truth(rover)
         return RenderedFrame(index, record, passes.images, noise_seed, truth)
 
     def expose(self, frame: RenderedFrame) -> tuple[dict, dict]:

@@ -1,6 +1,17 @@
-"""The hazard label of a frame, from the scene's geometry alone.
+"""The hazard labels of a frame, from the scene's geometry alone.
 
-The *swath* of a frame is the patch of the wheels' plane its dots cover:
+**The paper's label** (what Fig. 13 is scored on). Seed 000 hand-labelled
+the obstacles seen in its images: a frame is an *obstacle frame* when at
+least one of its beams lands on an obstacle -- a rock whose top stands at
+least ``hazard.min_obstacle_height_m`` above the ground under its centre,
+or a hole or crater at least that deep. The beam's own landing point may
+be low on the rock's flank; what counts is the obstacle it hits
+(:func:`dots_on_obstacles`). A frame is a *transition* when moving the
+rover :data:`TRANSITION_M` ahead or back along its heading would change
+that label: the dot line lies within that distance of an obstacle's edge,
+where a hand label and a detector can both go either way.
+
+**The swath label** (a second field, ``hazard.swath``). The *swath* of a frame is the patch of the wheels' plane its dots cover:
 across the rover, from the outermost dots' flat-ground positions plus half
 the spacing of neighbouring dots; along it, the distance driven in one frame
 interval (at least :data:`HAZARD_MIN_DEPTH_M`), centred on the dots. The
@@ -22,6 +33,55 @@ from slsim.pipeline.traverse import RoverPose, posed_rig
 HAZARD_GRID_M = 0.01
 #: Along-track depth of the swath when the rover does not move [m].
 HAZARD_MIN_DEPTH_M = 0.05
+#: Along-track shift of the rover that decides a transition frame [m]: a
+#: quarter of the 20 cm between seed 000's frames (10 cm/s at 0.5 Hz).
+TRANSITION_M = 0.05
+
+
+@dataclass(frozen=True)
+class PaperLabel:
+    """The paper's label of a frame (module doc)."""
+
+    hazard: bool
+    #: The obstacle the beams land on (the tallest or deepest), None when clear.
+    obstacle: str | None
+    #: Its class: a rock class, ``hole`` or ``crater``.
+    obstacle_class: str | None
+    #: Its height above the ground (a rock) or depth below it (a pit) [m].
+    obstacle_height_m: float | None
+    #: Beams landing on an obstacle.
+    beams_on_obstacles: int
+
+    def to_record(self, transition: bool, swath: dict) -> dict:
+        return {"hazard": self.hazard, "obstacle": self.obstacle, "obstacle_class": self.obstacle_class,
+                "obstacle_height_m": self.obstacle_height_m, "beams_on_obstacles": self.beams_on_obstacles,
+                "transition": transition, "swath": swath}
+
+
+def dots_on_obstacles(hits_m: np.ndarray, surfaces: np.ndarray, world, threshold_m: float) -> PaperLabel:
+    """The paper's label from the beams' hit points (world frame, (N, 3);
+    NaN rows: no hit) and the bodies they hit, in ``world``
+    (:class:`slsim.world.WorldModel`): rocks by their standing height, pits
+    by their depth, against ``threshold_m``."""
+    hits_m = np.asarray(hits_m, float)
+    ok = np.all(np.isfinite(hits_m), axis=1)
+    info = world.objects()
+    pits = {p.name: p for p in world.pits}
+    found: dict[str, tuple[str, float]] = {}
+    beams = 0
+    if ok.any():
+        objects, classes = world.classify(hits_m[ok], np.asarray(surfaces)[ok])
+        for obj, cls in zip(objects, classes):
+            o = info.get(obj)
+            size = o.height_m if (o is not None and o.category == "rock") else \
+                pits[obj].depth_m if obj in pits else None
+            if size is not None and size >= threshold_m:
+                beams += 1
+                found[obj] = (cls, size)
+    if not found:
+        return PaperLabel(False, None, None, None, 0)
+    name = max(found, key=lambda k: found[k][1])
+    return PaperLabel(True, name, found[name][0], float(found[name][1]), beams)
 
 
 @dataclass(frozen=True)
@@ -37,6 +97,7 @@ class HazardLabel:
     obstacle_class: str | None
 
     def to_record(self, transition: bool) -> dict:
+        """The swath label's record (``hazard.swath`` of a frame record)."""
         return {"hazard": self.hazard, "max_height_m": self.max_height_m, "min_height_m": self.min_height_m,
                 "obstacle": self.obstacle, "obstacle_class": self.obstacle_class, "transition": transition}
 

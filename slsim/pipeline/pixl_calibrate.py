@@ -83,7 +83,8 @@ class CalibrationRun:
     """What a rendered calibration produced: the calibration, both
     solvers' fits, the logged centroids (steps, beams, 2; undistorted,
     from the principal point), the stage's nominal and true positions,
-    the location maps and the home frame's difference image."""
+    the location maps, the rendered rig's own lines and the home frame's
+    difference image."""
 
     calibration: PixlCalibration
     lm: GridCalibration
@@ -99,6 +100,8 @@ class CalibrationRun:
     sample_difference_dn: np.ndarray
     sample_centroids_px: np.ndarray
     flags: list[str] = field(default_factory=list)
+    #: The lines the fit started from: the nominal design's (the rendered rig's without one).
+    design_beams: tuple[BeamLine, ...] = ()
 
     def report(self) -> dict:
         """The figures of [SEED001] Sec VI, both solvers, and the fitted
@@ -143,9 +146,12 @@ def spot_radius_px(diff_dn: np.ndarray, spots) -> float:
 
 
 def run_calibration(scene: Scene, sweep: StageSweep = StageSweep(), laser_spp: int | None = None,
-                    progress=None) -> CalibrationRun:
+                    progress=None, nominal: Scene | None = None) -> CalibrationRun:
     """Render, identify, centroid and fit a calibration sweep (module doc);
-    ``progress(done, total)`` is called after each stage position."""
+    ``progress(done, total)`` is called after each stage position.
+    ``nominal``: the rig as designed, whose geometry identifies the spots
+    and starts the fit, when the rendered (built) ``scene`` differs from it
+    (default: the rendered rig itself)."""
     from slsim.perception.pixl_spots import detect_spots
 
     projector = lit_projector(scene)
@@ -169,7 +175,10 @@ def run_calibration(scene: Scene, sweep: StageSweep = StageSweep(), laser_spp: i
     probe = bench.frame(pose(mid), seed=int(seeds[mid]))
     radius = spot_radius_px(probe.difference_dn, detect_spots(probe.difference_dn, camera))
     margin = 0.1 * (hi - lo)
-    design = design_calibration(bench.scene, camera, (z_start - margin, z_start + (hi - lo) + margin), radius)
+    span = (z_start - margin, z_start + (hi - lo) + margin)
+    truth = design_calibration(bench.scene, camera, span, radius)  # the rendered rig's own lines
+    design = truth if nominal is None else design_calibration(
+        bench_scene(nominal, target=CALIBRATION_TARGET, laser_spp=laser_spp), camera, span, radius)
     maps = location_maps(design, camera)
     measured = np.full((n, len(design.beams), 2), np.nan)
     pp = np.asarray(camera.principal_point_px)
@@ -197,4 +206,4 @@ def run_calibration(scene: Scene, sweep: StageSweep = StageSweep(), laser_spp: i
                                   {"centroid_residual_px": lm.centroid_rms_px,
                                    "distance_residual_um": lm.distance_rms_m * 1e6})
     return CalibrationRun(calibration, lm, nm, measured, steps, sweep.step_m, offsets, gamma, z_start, maps,
-                          design.beams, sample[0], sample[1], flags)
+                          truth.beams, sample[0], sample[1], flags, design.beams)

@@ -216,7 +216,7 @@ class RenderedSweep:
         plane = (rover.position_m, rover.rotation()[:, 2])
         passes = render_passes(rs, seed=render_seed, ground_plane=plane, only_lit=True)
         passes.images = {k: self.whole(v) for k, v in passes.images.items()}
-        hazard = m.label(index).hazard
+        hazard = m.paper_label(rover)[0].hazard  # the label Fig. 13 is scored on
         truth = np.array([[x, y] for g in self.lit for x, y, v in keypoints(passes.dots[g]) if v == 2]).reshape(-1, 2)
         rows = detector_rows(self.calibration, self.request.detector, rs.height)
         y0, y1 = rows

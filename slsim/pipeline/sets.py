@@ -141,7 +141,8 @@ def finish_set(out: Path, frames: int, ident: dict, crop: dict | None, variant: 
     manifest.update(complete=True, frames=frames, variant=variant, versions=versions,
                     counts={"hazard": sum(r["hazard"]["hazard"] for r in records),
                             "clear": sum(not r["hazard"]["hazard"] for r in records),
-                            "transition": sum(r["hazard"]["transition"] for r in records)})
+                            "transition": sum(r["hazard"]["transition"] for r in records),
+                            "swath_hazard": sum(r["hazard"]["swath"]["hazard"] for r in records)})
     with committed_files(out / "labels.jsonl", out / layout.SCHEMA_FILE, out / "README.md",
                          out / layout.MANIFEST) as temps:
         temps[0].write_text(layout.assemble_labels(out, frames))

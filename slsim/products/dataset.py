@@ -28,7 +28,7 @@ from pathlib import Path
 from slsim.products.io import jsonable, to_json
 
 #: 3: cropped sets (``--crop``) carry their ``crop`` in every record and in ``dataset.json``.
-SCHEMA_VERSION = 3
+SCHEMA_VERSION = 4
 MANIFEST = "dataset.json"
 KEYPOINT_V = {"seen": 2, "hidden": 1, "off_image": 0, "no_hit": 0}
 
@@ -52,6 +52,16 @@ _BEAM = {
                            "gravel", "terrain", "backstop", "target"]},
     },
 }
+_ROCK_CLASSES = ["large_angular", "ejecta_block", "small_angular", "aggregate", "rounded"]
+#: The swath label (``hazard.swath``).
+_SWATH = {"type": "object", "additionalProperties": False,
+          "required": ["hazard", "max_height_m", "min_height_m", "obstacle", "obstacle_class", "transition"],
+          "properties": {"hazard": {"type": "boolean"}, "max_height_m": _OPT_NUM, "min_height_m": _OPT_NUM,
+                         "obstacle": {"type": ["string", "null"]},
+                         "obstacle_class": {"enum": [None, *_ROCK_CLASSES, "hole", "crater", "depression",
+                                                     "terrain"]},
+                         "transition": {"type": "boolean"}}}
+
 #: JSON Schema (2020-12) of one frame record (``labels/NNNNNN.json``, a
 #: line of ``labels.jsonl``); written into every set as ``labels.schema.json``.
 RECORD_SCHEMA = {
@@ -70,13 +80,14 @@ RECORD_SCHEMA = {
                                              "properties": {"elevation_deg": _NUM, "azimuth_deg": _NUM}}]},
         "exposure_s": {"type": "number", "exclusiveMinimum": 0},
         "hazard": {"type": "object", "additionalProperties": False,
-                   "required": ["hazard", "max_height_m", "min_height_m", "obstacle", "obstacle_class", "transition"],
-                   "properties": {"hazard": {"type": "boolean"}, "max_height_m": _OPT_NUM, "min_height_m": _OPT_NUM,
-                                  "obstacle": {"type": ["string", "null"]},
-                                  "obstacle_class": {"enum": [None, "large_angular", "ejecta_block", "small_angular",
-                                                              "aggregate", "hole", "crater", "depression",
-                                                              "terrain"]},
-                                  "transition": {"type": "boolean"}}},
+                   "required": ["hazard", "obstacle", "obstacle_class", "obstacle_height_m", "beams_on_obstacles",
+                                "transition", "swath"],
+                   "properties": {"hazard": {"type": "boolean"}, "obstacle": {"type": ["string", "null"]},
+                                  "obstacle_class": {"enum": [None, *_ROCK_CLASSES, "hole", "crater"]},
+                                  "obstacle_height_m": _OPT_NUM,
+                                  "beams_on_obstacles": {"type": "integer", "minimum": 0},
+                                  "transition": {"type": "boolean"},
+                                  "swath": _SWATH}},
         "dots": {"type": "object", "additionalProperties": {
             "type": "object", "required": ["keypoints", "beams"],
             "properties": {"keypoints": {"type": "array", "items": {
@@ -199,16 +210,22 @@ scene, the seed and i.
 - `sun`: `null` at night, else `elevation_deg` and `azimuth_deg`
   (clockwise from the rover's forward axis at frame 0).
 - `exposure_s`: the shutter of both frames. With motion blur the frame
-  integrates that long from `time_s` on, and the dots' truth is taken at
-  mid-exposure.
-- `hazard`: the label, from the scene's geometry (see below): `hazard`
-  (bool), `max_height_m` and `min_height_m` over the swath, `obstacle`
-  (what stands at the swath's largest |height|: a rock such as `rock_3`,
-  `field_rock_2_5_0` or `obstacle_0_7`, a pit such as `obstacle_1_9` or
-  `hole_0`, or `terrain`; null when clear), `obstacle_class` (a rock's
-  seed 000 Fig. 10 class, `hole`, `crater`, `depression` for terrain below
-  the plane outside any pit, `terrain` above it), `transition` (the label
-  of the previous or next frame differs: an obstacle's edge).
+  integrates that long from `time_s` on, and the dots' truth and the truth
+  images are taken at mid-exposure (the labels at `time_s`).
+- `hazard`: the labels, from the scene's geometry (see below). The
+  paper's label, which scoring uses: `hazard` (bool: a beam lands on an
+  obstacle), `obstacle` (the tallest or deepest obstacle a beam lands on:
+  a rock such as `rock_3`, `field_rock_2_5_0` or `obstacle_0_7`, a pit
+  such as `obstacle_1_9` or `hole_0`; null when clear), `obstacle_class`
+  (a rock's seed 000 Fig. 10 class, `hole` or `crater`),
+  `obstacle_height_m` (its top above the ground, or its depth),
+  `beams_on_obstacles`, `transition` (moving the rover 5 cm ahead or back
+  would change the label: the dots are at an obstacle's edge). The swath
+  label, `swath`: `hazard` (bool), `max_height_m` and `min_height_m` over
+  the swath, `obstacle` (what stands at the swath's largest |height|, or
+  `terrain`), `obstacle_class` (also `depression` for terrain below the
+  plane outside any pit, `terrain` above it), `transition` (the swath
+  label of the previous or next frame differs).
 - `dots`: per projector, `keypoints` -- `[x, y, v]` per beam like COCO
   (v = 2 seen, 1 in the image but hidden, 0 absent with x = y = 0) -- and
   `beams`, one record per beam: `pixel_uv` (image position after lens
@@ -230,8 +247,16 @@ seed and built, region by region, where the rover drives: the scene's
 terrain rectangle carried with the rover along each 8 m of path. The
 night set of a scene and its day set see the same world.
 
-## The hazard label
-The swath of a frame is the patch of the wheels' plane the dots cover:
+## The hazard labels
+**The paper's label** (`hazard.hazard`, what Fig. 13 is scored on). Seed
+000 hand-labelled the obstacles its images show. Here a frame is an
+obstacle frame when at least one beam lands on an obstacle: a rock whose
+top stands at least `hazard.min_obstacle_height_m` above the ground under
+its centre, or a hole or crater at least that deep. Where on the rock the
+beam lands does not matter. A frame is a transition when the label of the
+rover 5 cm ahead or 5 cm back along its heading differs from its own.
+
+**The swath label** (`hazard.swath`). The swath of a frame is the patch of the wheels' plane the dots cover:
 across, from the outermost dots' flat-ground positions (plus half the
 spacing of neighbouring dots); along, the distance the rover drives in one
 frame interval, centred on the dots (at least 5 cm). The scene's geometry

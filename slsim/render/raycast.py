@@ -89,6 +89,22 @@ def cast_dots(render_scene, projector: Projector, ground_plane: tuple[np.ndarray
                     camera_range_m=np.where(hit, dist, np.nan), height_m=(points - p0) @ normal, surface=surface)
 
 
+def cast_beams(render_scene, pose) -> tuple[np.ndarray, np.ndarray]:
+    """Where every beam of every projector lands with the rig at ``pose``
+    (the scene's own pose is not changed): (hit points (N, 3), NaN where a
+    beam meets nothing; names of the bodies hit, "" for none)."""
+    from slsim.render.builder import beam_state
+
+    points, names = [], []
+    for proj in render_scene.projectors.values():
+        st = beam_state(proj, pose)
+        hit, t, surface = _intersect(render_scene, st.origins_m, st.directions)
+        p = st.origins_m + t[:, None] * st.directions
+        points.append(np.where(hit[:, None], p, np.nan))
+        names.append(np.where(hit, surface, ""))
+    return np.vstack(points), np.concatenate(names)
+
+
 def cast_all_dots(render_scene, ground_plane: tuple[np.ndarray, np.ndarray] | None = None) -> dict[str, DotTruth]:
     """:func:`cast_dots` for every projector of the scene, by pass name."""
     return {name: cast_dots(render_scene, proj, ground_plane) for name, proj in render_scene.projectors.items()}

@@ -37,6 +37,8 @@ class Part:
     category: str
     rock_class: str | None
     first_face: int
+    #: A rock's top above the ground under its centre [m] (None: not a rock).
+    height_m: float | None = None
 
 
 @dataclass
@@ -53,6 +55,8 @@ class Body:
     #: ``rock`` or ``target``; rocks also carry their seed 000 Fig. 10 class.
     category: str = "terrain"
     rock_class: str | None = None
+    #: A rock's top above the ground under its centre [m] (None: not a rock).
+    height_m: float | None = None
     #: Objects merged into this body (the rock field and obstacle rocks of a
     #: region share one mesh), by face range; None: the body is one object.
     parts: list[Part] | None = None
@@ -62,6 +66,8 @@ class Body:
 class ObjectInfo:
     category: str
     rock_class: str | None = None
+    #: A rock's top above the ground under its centre [m] (None: not a rock).
+    height_m: float | None = None
 
 
 @dataclass
@@ -81,9 +87,9 @@ class WorldModel:
         out = {}
         for b in self.bodies:
             for part in (b.parts or []):
-                out[part.name] = ObjectInfo(part.category, part.rock_class)
+                out[part.name] = ObjectInfo(part.category, part.rock_class, part.height_m)
             if not b.parts:
-                out[b.name] = ObjectInfo(b.category, b.rock_class)
+                out[b.name] = ObjectInfo(b.category, b.rock_class, b.height_m)
         return out
 
     def classify(self, points_m: np.ndarray, names: np.ndarray, reach: bool = False
@@ -264,8 +270,9 @@ def _placed_rocks(scene: Scene, height) -> list[Body]:
     for i, r in enumerate(scene.world.rocks):
         meshes = make_rock(r.rock_class, np.random.default_rng([scene.world.seed, 100 + i]), r.size_m)
         x, y = r.position_m
-        bodies.append(Body(f"rock_{i}", _place(meshes, x, y, float(height(x, y)), r.yaw_deg, r.burial),
-                           surf_material, r.albedo, category="rock", rock_class=r.rock_class))
+        mesh = _place(meshes, x, y, float(height(x, y)), r.yaw_deg, r.burial)
+        bodies.append(Body(f"rock_{i}", mesh, surf_material, r.albedo, category="rock", rock_class=r.rock_class,
+                           height_m=standing_height_m(mesh, height)))
     return bodies
 
 
@@ -278,13 +285,20 @@ def _obstacle_rock(o: Obstacle, height) -> trimesh.Trimesh:
     return _place(meshes, o.x_m, o.y_m, float(height(o.x_m, o.y_m)), o.yaw_deg, ROCK_BURIAL)
 
 
-def _merged_rocks(scene: Scene, rocks: list[tuple[str, str, trimesh.Trimesh, float]], speck_m) -> Body:
+def standing_height_m(mesh: trimesh.Trimesh, height) -> float:
+    """How far a placed rock's top stands above the ground ``height(x, y)``
+    under the centre of its footprint [m]."""
+    (x0, y0, _), (x1, y1, top) = mesh.bounds
+    return float(top - float(height((x0 + x1) / 2, (y0 + y1) / 2)))
+
+
+def _merged_rocks(scene: Scene, rocks: list[tuple[str, str, trimesh.Trimesh, float]], speck_m, height) -> Body:
     """The region's random rocks as one body, albedo per vertex (so a new
     region only rewrites buffers); a millimetre speck at ``speck_m``, out of
     sight under the ground, when there are none."""
     parts, meshes, scales, faces = [], [], [], 0
     for name, rock_class, mesh, albedo in rocks:
-        parts.append(Part(name, "rock", rock_class, faces))
+        parts.append(Part(name, "rock", rock_class, faces, standing_height_m(mesh, height)))
         meshes.append(mesh)
         scales.append(np.full(len(mesh.vertices), albedo))
         faces += len(mesh.faces)
@@ -388,7 +402,7 @@ class WorldBuilder:
             rocks = [r for r, k in zip(rocks, keep) if k]
         # Half a metre under the backstop (or the flat ground) at the centre.
         under = float(plane(centre[0], centre[1])) + (drop - BACKSTOP_DEPTH_M if self.terrain is not None else 0.0)
-        bodies.append(_merged_rocks(scene, rocks, (centre[0], centre[1], under - 0.5)))
+        bodies.append(_merged_rocks(scene, rocks, (centre[0], centre[1], under - 0.5), height))
         bodies += _placed_rocks(scene, height)
         return WorldModel(bodies, height, pits, self.terrain)
 

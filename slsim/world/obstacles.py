@@ -5,21 +5,27 @@ saw an obstacle. slsim places them on the world's plane, keyed by space
 (so a frame's world depends on nothing but where it is): the plane is cut
 into square cells of side C; cell (p, q) draws, from its own random stream,
 one candidate at a uniform position, and keeps it when it lies within
-w / 2 of the traverse's path (w = ``hazard.swath_width_m``; distance from
-:func:`~slsim.world.path.distance_to_path_m`, exact) and at least
-``clearance_m`` from the start. Kept obstacles thus line the path with
+w / 2 of the line the dots sweep (w = ``hazard.swath_width_m``): the
+traverse's path moved to its right by the central dot's offset, the
+projector's baseline (:func:`dots_offset_m`; distance from
+:func:`~slsim.world.path.distance_to_path_m`, exact on a straight path),
+and at least ``clearance_m`` from the start. Kept obstacles thus line the path with
 w / C^2 per metre of it.
 
-A frame sees an obstacle of along-track extent l while the obstacle is in
-its swath, which is one frame step s = v / f deep: for (s + l) / s frames.
-With obstacles spread as a Poisson process along the path, the share of
-frames that see one is 1 - exp(-w (s + l) / C^2), so
+A frame sees an obstacle (the paper's label, :mod:`slsim.pipeline.hazard`)
+while its beams land on it: over a run L of dot-line positions along the
+track -- a rock's extent l plus h tan(theta), the beams' lead over its top
+(theta the rig's pitch from the vertical), or a pit's whole diameter. With
+obstacles spread as a Poisson process along the line, the share of frames
+that see one is 1 - exp(-w L / C^2), so
 
-    C = sqrt(w (s + l) / -ln(1 - share)),
+    C = sqrt(w L / -ln(1 - share)),
 
-with l the mean extent of the configured kinds (:data:`EXTENT_PER_HEIGHT`
-times the mean height). Stratified cells space the obstacles more evenly
-than a Poisson process, so short runs see fewer gaps without any.
+with L the mean run of the configured kinds at the mean height
+(:data:`EXTENT_PER_HEIGHT`, :data:`PIT_WINDOW_PER_DEPTH`). Measured on the
+bumper's rocks over 400 m of labels, 35 % asked gives 36.6 %. Stratified
+cells space the obstacles more evenly than a Poisson process, so short
+runs see fewer gaps without any.
 
 Kinds: the four rock classes of [SEED000] Fig. 10, scaled so they stand
 ``height`` out of the ground after 20 % burial; ``hole``: a steep pit of
@@ -53,6 +59,10 @@ HOLE_WIDTH_PER_DEPTH = (2.0, 4.0)
 #: floor's half depth, 0.5 / (0.2 - 0.04).
 EXTENT_PER_HEIGHT = {"large_angular": 1.95, "ejecta_block": 1.98, "small_angular": 1.85, "aggregate": 2.36,
                      "hole": 3.0, "crater": 3.1}
+#: Along-track run of dot-line positions whose beams land in a pit, per
+#: unit depth: its whole diameter (a hole's mean width per depth; a
+#: crater's rim-to-rim diameter, 1 / (0.2 - 0.04)).
+PIT_WINDOW_PER_DEPTH = {"hole": 3.0, "crater": 1.0 / (0.2 - 0.04)}
 ROCK_KINDS = ("large_angular", "ejecta_block", "small_angular", "aggregate")
 
 
@@ -96,10 +106,23 @@ def cell_size_m(scene: Scene) -> float:
     cfg = scene.world.obstacles
     w = scene.hazard.swath_width_m
     tr = scene.traverse
-    step = tr.speed_m_per_s / tr.frame_rate_hz
     mean_h = 0.5 * sum(cfg.height_range_m)
-    extent = mean_h * float(np.mean([EXTENT_PER_HEIGHT[k] for k in cfg.kinds]))
-    return math.sqrt(w * (step + extent) / -math.log(1.0 - cfg.share))
+    lead = math.tan(math.radians(scene.rig.pitch_deg))
+    window = mean_h * float(np.mean([EXTENT_PER_HEIGHT[k] + lead if k in ROCK_KINDS else PIT_WINDOW_PER_DEPTH[k]
+                                     for k in cfg.kinds]))
+    return math.sqrt(w * window / -math.log(1.0 - cfg.share))
+
+
+def dots_offset_m(scene: Scene) -> float:
+    """Rover-frame x (to the right) of the central beam's flat-ground hit:
+    the projector's offset from the rover's reference point plus the
+    beam's own run across (a yawed rig) [m]."""
+    from slsim.rig import rig_pose
+
+    pose = rig_pose(scene.rig)
+    axis = pose.camera_to_rover[:, 2]  # the central beam runs along the optical axis
+    t = -pose.projector_position_m[2] / axis[2]
+    return float(pose.projector_position_m[0] + t * axis[0])
 
 
 class ObstacleField:
@@ -115,6 +138,8 @@ class ObstacleField:
                      h_max / (1 - ROCK_BURIAL) * 1.5)
         #: The farthest any obstacle reaches from its cell [m].
         self.max_reach_m = widest
+        #: How far right of the path the central dot lands on flat ground [m].
+        self.dots_offset_m = dots_offset_m(scene)
 
     def in_cell(self, p: int, q: int) -> Obstacle | None:
         key = (p, q)
@@ -123,7 +148,7 @@ class ObstacleField:
         return self._cells[key]
 
     def _draw(self, p: int, q: int) -> Obstacle | None:
-        from slsim.world.path import distance_to_path_m
+        from slsim.world.path import distance_to_path_m, path_right
 
         cfg, c = self.cfg, self.cell_m
         rng = keyed_rng(self.scene.world.seed, STREAM_OBSTACLES, p, q)
@@ -133,7 +158,11 @@ class ObstacleField:
         yaw = float(rng.uniform(0.0, 360.0))
         albedo = float(rng.uniform(*cfg.albedo_range))
         widen = float(rng.uniform(*HOLE_WIDTH_PER_DEPTH))
-        lateral = float(distance_to_path_m(self.scene.traverse, np.array([[x, y]]))[0])
+        # Distance to the line the dots sweep: the path moved across by the
+        # central dot's offset (the projector sits a baseline to the side).
+        xy = np.array([[x, y]])
+        on_line = xy - self.dots_offset_m * path_right(self.scene.traverse, xy)
+        lateral = float(distance_to_path_m(self.scene.traverse, on_line)[0])
         if lateral > self.scene.hazard.swath_width_m / 2 or math.hypot(x, y) < cfg.clearance_m:
             return None
         name = f"obstacle_{p}_{q}"

@@ -81,3 +81,28 @@ def distance_to_path_m(traverse: Traverse, xy_m: np.ndarray) -> np.ndarray:
         return _distance_to_segments(xy, np.zeros((1, 2)), forward(h0)[None], last_is_ray=True)
     centre = radius * forward(h0 + 90.0)
     return np.abs(np.linalg.norm(xy - centre, axis=1) - abs(radius))
+
+
+def path_right(traverse: Traverse, xy_m: np.ndarray) -> np.ndarray:
+    """Unit horizontal vectors (N, 2) pointing to the right of the path's
+    direction of travel at the path point nearest each of ``xy_m``."""
+    xy = np.atleast_2d(np.asarray(xy_m, float))
+    if traverse.waypoints_m:
+        pts = _polyline(traverse)
+        a, b = pts[:-1], pts[1:]
+        best, right = np.full(len(xy), np.inf), np.zeros_like(xy)
+        for k, (p, q) in enumerate(zip(a, b)):
+            d = q - p
+            t = np.clip(((xy - p) @ d) / float(d @ d), 0.0, np.inf if k == len(a) - 1 else 1.0)
+            dist = np.linalg.norm(xy - (p + t[:, None] * d), axis=1)
+            closer = dist < best
+            best = np.where(closer, dist, best)
+            right[closer] = np.array([d[1], -d[0]]) / np.linalg.norm(d)
+        return right
+    h0, radius = traverse.heading_deg, _turn_radius_m(traverse)
+    if math.isinf(radius):
+        return np.repeat(forward(h0 - 90.0)[None], len(xy), 0)
+    centre = radius * forward(h0 + 90.0)
+    out = (xy - centre) / np.linalg.norm(xy - centre, axis=1, keepdims=True)
+    # Turning left (radius > 0) the centre lies to the left: right points away from it.
+    return out if radius > 0 else -out

@@ -1,0 +1,70 @@
+"""The scenes' unknowns (slsim.config.unknowns): every input seed 000 does
+not give is listed with a prior and a source, the scene's value lies in
+its prior, and the fields an unknown names can be read and set."""
+
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from slsim.cli import app
+from slsim.config.unknowns import UnknownError, get_field, provenance, unknown_value, with_values
+from support import load
+
+#: What the field-validation issue asks to be written down, at least.
+REQUIRED = {"laser_power", "beam_waist", "beam_divergence", "beam_nonuniformity", "lens_blur",
+            "gravel_albedo_spread", "pebble_size", "speckle_contrast"}
+
+
+@pytest.mark.parametrize("name,extra", [("bumper_day_1p2m", {"sun_elevation", "sun_azimuth"}),
+                                        ("bumper_day_0p7m", {"sun_elevation", "sun_azimuth"}),
+                                        ("bumper_night_1p2m", {"night_shutter_scale"})])
+def test_each_fig13_condition_lists_its_unknowns_inside_their_priors(name, extra):
+    scene = load(name)
+    rows = {u["name"]: u for u in provenance(scene)}
+    assert REQUIRED | extra <= set(rows)
+    for u in rows.values():
+        lo, hi = u["prior"]
+        assert lo <= u["value"] <= hi, u
+        assert len(u["source"]) > 30 and u["status"] == "assumed"
+
+
+def test_an_unknown_sets_every_field_it_names_and_the_scene_is_checked_again():
+    scene = load("bumper_day_1p2m")
+    wide = with_values(scene, {"beam_waist": 2.5, "laser_power": 0.12})
+    laser = wide.projectors[0]
+    assert (laser.waist_radius_x_mm, laser.waist_radius_y_mm, laser.power_w) == (2.5, 2.5, 0.12)
+    assert unknown_value(wide, "beam_waist") == 2.5 and scene.projectors[0].power_w == 0.05
+    with pytest.raises(ValueError, match="power_w"):
+        with_values(scene, {"laser_power": -1.0})  # the model refuses it, naming the field
+    with pytest.raises(UnknownError, match="no unknown 'laser_watts'"):
+        with_values(scene, {"laser_watts": 0.1})
+    assert get_field(scene, "projectors.laser.beams.count") == 11
+    raw = scene.model_dump()
+    raw["camera"]["speckle"] = None  # switched off: the unknown stays listed, with no value
+    plain = type(scene).model_validate(raw)
+    assert unknown_value(plain, "speckle_contrast") is None
+    with pytest.raises(UnknownError, match="switched off"):
+        with_values(plain, {"speckle_contrast": 0.5})
+
+
+def test_an_unknown_that_names_no_field_is_a_config_error(tmp_path):
+    """exit 2, one line naming the file and the unknown."""
+    base = (load.__globals__["SCENES"] / "bumper_night_1p2m.yaml").resolve()
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(f"extends: {base}\nunknowns:\n  - {{name: laser_power, fields: [projectors.laser.power_mw], "
+                   "prior: [0.01, 0.2], source: x}\n")
+    result = CliRunner().invoke(app, ["unknowns", str(bad)])
+    assert result.exit_code == 2
+    assert "unknowns laser_power" in result.output and "power_mw" in result.output
+    assert "Traceback" not in result.output and len(result.output.strip().splitlines()) == 1
+
+
+def test_slsim_unknowns_prints_and_writes_json():
+    path = load.__globals__["SCENES"] / "bumper_night_1p2m.yaml"
+    result = CliRunner().invoke(app, ["unknowns", str(path), "--json"])
+    assert result.exit_code == 0
+    rows = json.loads(result.output)[str(path)]
+    assert {r["name"] for r in rows} >= REQUIRED
+    shutter = next(r for r in rows if r["name"] == "night_shutter_scale")
+    assert shutter["fields"] == ["protocol.shutter_scale"] and shutter["value"] == 3
