@@ -1,14 +1,18 @@
-"""``slsim unknowns``: the inputs of a scene that no seed paper gives, with
-their priors, sources and status (README, "Field validation")."""
+"""``slsim unknowns`` and ``slsim fit-power``: the inputs of a scene that
+no seed paper gives, with their priors, sources and status, and the fit
+of the laser power to seed 000's field counts (README, "Field validation")."""
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import List
+from typing import List, Optional
 
 import typer
 
-from slsim.cli import JsonOpt, _load, _print_json, app
+from slsim.cli import JsonOpt, _fail, _load, _print_json, _run_failures, app
+
+#: Seed 000's condition kept out of every fit, to be predicted blind.
+HELD_OUT = "bumper_day_0p7m"
 
 
 def _value(v: float | None) -> str:
@@ -39,3 +43,76 @@ def unknowns(
                 status += f" from {', '.join(u['fitted_to'])}, interval [{_value(lo)}, {_value(hi)}]"
             typer.echo(f"  {u['name']}: {_value(u['value'])}{unit} ({status}); prior "
                        f"[{_value(u['prior'][0])}, {_value(u['prior'][1])}]{unit}: {u['source']}")
+
+
+@app.command("fit-power")
+def fit_power(
+    sets: List[Path] = typer.Argument(..., metavar="SET...", help="Finished `slsim dataset --exr` sets of the "
+                                      "conditions to fit jointly (seed 000 Fig. 13's night and day 1.2 m).",
+                                      show_default=False),
+    powers: str = typer.Option("0.02:0.4:13:log", "--laser-power-w", help="The power grid [W]: A:B:N or A:B:N:log."),
+    out: Optional[Path] = typer.Option(None, "-o", "--out", help="Folder for fit.json and fit.png.",
+                                       show_default=False),
+    seed: Optional[int] = typer.Option(None, "--seed", help="Noise seed of the re-exposures (default: each set's)."),
+    as_json: bool = JsonOpt,
+) -> None:
+    """Fit the laser power to seed 000's Fig. 13 counts: each set is
+    re-exposed at every power of the grid under its protocol (no render),
+    scored, and the binomial likelihood of the paper's counts profiled.
+    The 0.7 m day condition is held out for the blind prediction and
+    refused here."""
+    import tempfile
+
+    from slsim.design.sweep import parse_axis
+    from slsim.pipeline.field_fit import fit_laser_power, plot_power_fit
+    from slsim.pipeline.reexpose import read_source
+    from slsim.products.io import to_json
+    from slsim.scoring.confusion import PAPER_FIG13
+    from slsim.scoring.likelihood import interval_text
+
+    try:
+        grid = parse_axis(powers, "--laser-power-w")
+    except ValueError as exc:
+        _fail(str(exc))
+    if len(grid) < 3 or min(grid) <= 0:
+        _fail(f"--laser-power-w: give at least three powers > 0 W (got {powers!r})")
+    by_condition = {}
+    for folder in sets:
+        try:
+            name = read_source(folder).scene.name
+        except (OSError, ValueError) as exc:
+            _fail(f"{folder}: {exc}")
+        if name == HELD_OUT:
+            _fail(f"{folder}: {name} is held out for the blind prediction; fit the night and day 1.2 m sets")
+        if name not in PAPER_FIG13:
+            _fail(f"{folder}: scene {name!r} is no Fig. 13 condition ({', '.join(PAPER_FIG13)})")
+        if name in by_condition:
+            _fail(f"{folder}: a second set of {name}")
+        by_condition[name] = folder
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    with _run_failures(), tempfile.TemporaryDirectory(prefix="slsim-fit-") as work, \
+            Progress(TextColumn("fit"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
+                     transient=True) as bar:
+        task = bar.add_task("points", total=len(grid) * len(by_condition))
+        fit = fit_laser_power(by_condition, {n: PAPER_FIG13[n] for n in by_condition}, grid, Path(work), seed,
+                              progress=lambda d, t: bar.update(task, completed=d))
+    result = {"conditions": sorted(by_condition), **fit.to_dict()}
+    if out is not None:
+        with _run_failures():
+            out.mkdir(parents=True, exist_ok=True)
+            from slsim.products.atomic import committed_files
+
+            with committed_files(out / "fit.json") as (tmp,):
+                tmp.write_text(to_json(result) + "\n")
+            result["plot"] = str(plot_power_fit(fit, out / "fit.png"))
+    if as_json:
+        _print_json(result)
+        return
+    typer.echo(f"laser power fitted to {', '.join(sorted(by_condition))}: {interval_text(fit.fit, 'W')}")
+    for p in fit.points:
+        c = p.confusion
+        typer.echo(f"  {p.condition} at {p.power_w * 1e3:.4g} mW (T {p.threshold_dn:g} DN): obstacle accuracy "
+                   f"{c.obstacle_accuracy:.3f}, false alarms {c.false_alarm_rate:.3f}, F1 {c.f1:.3f}")
+    if out is not None:
+        typer.echo(f"fit: {out / 'fit.json'}\nplot: {result['plot']}")

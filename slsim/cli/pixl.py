@@ -348,3 +348,55 @@ def budget(scene: Path = typer.Argument(Path("scenes/pixl_dense.yaml"), metavar=
     typer.echo(f"  {'total':<14}{vals}   {result['table_2_total_mm']:.1f} (RSS {result['table_2_rss_mm']:.2f})")
     if out is not None:
         typer.echo(f"wrote {out}")
+
+
+@pixl_app.command()
+def speckle(scene: Path = SceneArg, out: Path = OutOpt, as_json: bool = JsonOpt,
+            contrasts: str = typer.Option("0.2,0.35,0.5,0.65,0.8,1.0", "--contrasts",
+                                          help="Speckle contrasts to render (comma-separated, in (0, 1])."),
+            renders: int = typer.Option(3, "--renders", help="Speckle patterns (surface patches) per contrast."),
+            frames: int = typer.Option(8, "--frames", help="Noise draws per render."),
+            predict: bool = typer.Option(True, "--predict/--no-predict", help="Then render the calibration, "
+                                         "edge and step at the inferred contrast."),
+            seed: int = SeedOpt) -> None:
+    """Infer the speckle contrast from seed 001's 0.29 px centroid figure
+    alone, then predict its calibration residuals and edge and step
+    figures with it (no further fitting)."""
+    from slsim.pipeline.pixl_field import infer_speckle_contrast, predict_with_speckle
+    from slsim.pipeline.pixl_plots import plot_speckle_fit
+
+    try:
+        grid = sorted({float(c) for c in contrasts.split(",") if c.strip()})
+    except ValueError:
+        _fail(f"--contrasts: comma-separated numbers in (0, 1] (got {contrasts!r})")
+    if len(grid) < 2 or not all(0 < c <= 1 for c in grid):
+        _fail(f"--contrasts: at least two contrasts in (0, 1] (got {contrasts!r})")
+    if renders < 1 or frames < 2:
+        _fail(f"--renders must be >= 1 and --frames >= 2 (got {renders}, {frames})")
+    cfg, _, out, _ = _inputs(scene, None, out, None, seed)
+    with _bar("speckle contrasts") as progress:
+        fit = _ranging_errors(lambda: infer_speckle_contrast(cfg, grid, renders, frames, seed, progress=progress))
+    report = {"inferred_from": "seed 001 Sec IV: centroid accuracy 0.2901 px (1 sigma), flat plane",
+              "speckle": fit.to_dict()}
+    if predict and fit.contrast is not None:
+        with _bar("predictions") as progress:
+            report["predicted"] = _ranging_errors(lambda: predict_with_speckle(cfg, fit.contrast, seed, progress))
+    _write(out, report, [("speckle.png", lambda p: plot_speckle_fit(fit, p))])
+    if as_json:
+        _print_json(report)
+        return
+    s = report["speckle"]
+    lo, hi = s["interval"]
+    if s["contrast"] is None:
+        typer.echo(f"no contrast of {grid} gives 0.2901 px: centroid errors {[round(r, 3) for r in fit.rms_px]} px")
+    else:
+        ends = "not bounded by the grid" if lo is None else f"[{lo:.3f}, {hi:.3f}] (95 %, {s['spots']} spots)"
+        typer.echo(f"speckle contrast inferred from 0.2901 px: {s['contrast']:.3f} {ends}")
+    p = report.get("predicted")
+    if p:
+        c, e, st = p["calibration_residuals"], p["edge"], p["step"]
+        typer.echo(f"predicted calibration residuals {c['centroid_residual_px']:.3f} px, "
+                   f"{c['distance_residual_um']:.2f} um (paper 0.224 px, 15.85 um)")
+        typer.echo(f"predicted edge bias {e['centroid_bias_px_max']:.2f} px, {e['distance_change_mm']:.3f} mm "
+                   f"(paper ~4 px, 0.72 mm); step {st['distance_change_mm']:.3f} mm (paper 0.93 mm)")
+    typer.echo(f"wrote {out}")

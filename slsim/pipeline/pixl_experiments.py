@@ -68,12 +68,14 @@ class Ranging:
     """A bench and the calibration and location maps that range its frames."""
 
     def __init__(self, scene: Scene, target: dict, calibration: PixlCalibration | None = None,
-                 laser_spp: int | None = None, speckle: bool = False, baseline_m: float | None = None,
-                 method: str = "moments", window_px: int | None = None):
+                 laser_spp: int | None = None, speckle: bool | float = False, baseline_m: float | None = None,
+                 method: str = "moments", window_px: int | None = None, speckle_seed: int = 0):
+        """``speckle``: True for fully developed speckle, a number for that
+        point contrast (``camera.speckle.contrast``), False for the scene's own."""
         s = bench_scene(scene, target=target, laser_spp=laser_spp, baseline_m=baseline_m, window_px=window_px)
-        if speckle:
+        if speckle is not False:
             raw = s.model_dump(mode="json")
-            raw["camera"]["speckle"] = {"contrast": 1.0, "seed": 0}
+            raw["camera"]["speckle"] = {"contrast": 1.0 if speckle is True else float(speckle), "seed": speckle_seed}
             s = Scene.model_validate(raw)
         self.bench = PixlBench(s)
         self.camera = self.bench.camera
@@ -145,6 +147,8 @@ class CentroidAccuracy:
     error_rms_px: float
     frames: int
     spot_signal_e: np.ndarray
+    #: Every centroid's error against the truth, (frames, beams, 2) [px] (NaN: not ranged).
+    errors_px: np.ndarray | None = None
 
     def report(self) -> dict:
         ratio = self.scatter_px / self.crlb_px
@@ -186,7 +190,7 @@ def centroid_accuracy(ranging: Ranging, frames: int = 20, seed: int = 0, progres
     err = cents - truth[None]
     rms = float(np.sqrt(np.nanmean(np.sum(err**2, axis=2))))
     return CentroidAccuracy(truth, np.nanmean(cents, axis=0), np.nanstd(cents, axis=0, ddof=1), crlb, rms, frames,
-                            signal)
+                            signal, err)
 
 
 # --------------------------------------------------------------------------- lateral scans

@@ -171,3 +171,20 @@ def plot_budget(result: dict, path: Path) -> None:
     ax[0].legend(fontsize=7)
     ax[0].set_title("Table 2 error budget: Monte Carlo per term")
     _save(fig, path)
+
+
+def plot_speckle_fit(fit, path: Path) -> None:
+    """The flat-plane centroid error against the speckle contrast, the
+    paper's 0.29 px and the contrast inferred from it, with its interval."""
+    fig, ax = _figure(1, size=(6.0, 3.4))
+    ax = ax[0]
+    ax.plot(fit.contrasts, fit.rms_px, "o-", label="slsim, flat plane")
+    ax.axhline(fit.target_px, color="k", lw=0.8, label=f"seed 001: {fit.target_px:g} px")
+    if fit.contrast is not None:
+        ax.axvline(fit.contrast, color="C3", lw=1.0, label=f"inferred contrast {fit.contrast:.2f}")
+        if fit.low is not None:
+            ax.axvspan(fit.low, fit.high, color="C3", alpha=0.15, lw=0, label="95 % interval")
+    ax.set_xlabel("speckle point contrast")
+    ax.set_ylabel("centroid error, 1 sigma [px]")
+    ax.legend(fontsize=7)
+    _save(fig, path)
