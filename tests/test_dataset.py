@@ -476,7 +476,8 @@ def test_a_night_region_gives_the_frames_of_the_whole_region(renderer, tmp_path,
         beams = maker.render(i).record["dots"]["laser_laser"]["beams"]
         hits = np.array([b["hit_m"][:2] for b in beams if b["hit"]])
         in_hole += sum(b["class"] == "hole" for b in beams)
-        polygon = lit_region(scene, maker.body_pose, maker.ground, [i], None).polygons[0]
+        still = [(maker.rover(i), scene.traverse.speed_m_per_s)]
+        polygon = lit_region(scene, maker.body_pose, still, None).polygons[0]
         assert _inset_m(polygon, hits).min() >= 0.02, i
     assert in_hole > 5
     assert all(t_lit * 2 < t_full for t_lit, t_full in zip(triangles[True], triangles[False])), triangles

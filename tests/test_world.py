@@ -151,7 +151,7 @@ def test_the_share_of_obstacle_frames_is_the_share_asked_for(renderer):
     whose beams land on an obstacle (the paper's label) is the requested
     35 %, within 3 sigma (the spread of batch means: frames come in runs,
     so they are not independent tosses). Doubling the cells' area fails it."""
-    from slsim.pipeline.dataset import DatasetRequest, FrameMaker, segment_of
+    from slsim.pipeline.dataset import DatasetRequest, FrameMaker
 
     scene = _coarse(**{"world.rocks": [], "world.rock_field.density_per_m2": 0.0,
                        "world.obstacles": {"share": 0.35}})
@@ -159,7 +159,7 @@ def test_the_share_of_obstacle_frames_is_the_share_asked_for(renderer):
     maker = FrameMaker(scene, DatasetRequest(frames=n))
     flags = []
     for i in range(n):
-        maker.enter(segment_of(scene.traverse, i))
+        maker.enter(maker.segment_of(i))
         flags.append(maker.paper_label(maker.rover(i))[0].hazard)
     f = np.array(flags[8:992], float)  # the first 1 m is kept clear
     # Frames come in runs, so the share's spread is that of 24 batch means

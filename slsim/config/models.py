@@ -815,6 +815,24 @@ class Traverse(Strict):
     waypoints_m: list[tuple[Float, Float]] = []
     wheelbase_m: Positive = 0.6
     track_m: Positive = 0.5
+    #: ``steady``: ``speed_m_per_s`` all the way. ``hand``: seed 000's
+    #: hand-driven test (Sec VI, :mod:`slsim.pipeline.drive`): speeds
+    #: drawn per frame interval between 0 and ``max_speed_m_per_s``,
+    #: mostly ``speed_m_per_s``; the rover meets each path obstacle
+    #: head-on, stops with its dots on it, reverses away and weaves past.
+    #: A hand drive needs a straight path (no turn rate, no waypoints).
+    drive: Literal["steady", "hand"] = "steady"
+    max_speed_m_per_s: Positive = 0.2
+
+    @model_validator(mode="after")
+    def _hand_drive_is_straight(self) -> "Traverse":
+        if self.drive == "hand":
+            if self.turn_rate_deg_per_s or self.waypoints_m:
+                raise ValueError("drive: hand drives a straight path; set turn_rate_deg_per_s: 0 and no waypoints_m")
+            if not 0 < self.speed_m_per_s <= self.max_speed_m_per_s:
+                raise ValueError(f"drive: hand needs 0 < speed_m_per_s <= max_speed_m_per_s (got "
+                                 f"{self.speed_m_per_s:g} and {self.max_speed_m_per_s:g})")
+        return self
 
     @model_validator(mode="after")
     def _distinct_waypoints(self) -> "Traverse":

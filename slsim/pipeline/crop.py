@@ -83,12 +83,13 @@ def consumer_region(scene: Scene, consumer: str) -> tuple[int, int, int, int]:
 def motion_smear_px(scene: Scene, motion_blur_s: float | None) -> float:
     """How far the ground's image moves over an exposure of
     ``motion_blur_s`` while the rover drives at ``traverse.speed_m_per_s``
-    [px]: the largest motion of the ground point seen at the sensor's
+    (a hand drive: its ``max_speed_m_per_s``) [px]: the largest motion of the ground point seen at the sensor's
     corners and centre (0 for a still frame)."""
     from slsim.physics.optics import CameraModel
     from slsim.rig import rig_pose, terrain_plane
 
-    speed = scene.traverse.speed_m_per_s
+    tr = scene.traverse
+    speed = tr.max_speed_m_per_s if tr.drive == "hand" else tr.speed_m_per_s
     if not motion_blur_s or speed == 0:
         return 0.0
     camera, pose = CameraModel.from_scene(scene), rig_pose(scene.rig)

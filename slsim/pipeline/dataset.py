@@ -29,6 +29,7 @@ from typing import Callable
 import numpy as np
 
 from slsim.config.models import Scene
+from slsim.pipeline.drive import Drive
 from slsim.pipeline.hazard import (TRANSITION_M, HazardLabel, PaperLabel, dots_on_obstacles, frame_swath,
                                    hazard_label)
 from slsim.pipeline.lit_region import beams_only, lit_region
@@ -86,14 +87,15 @@ def segment_frames(traverse, k: int) -> list[int]:
     return list(range(max(0, mine[0] - 1), mine[-1] + 2)) if mine else []
 
 
-def frame_chunks(traverse, todo: list[int], workers: int) -> list[list[int]]:
-    """Frames in runs of consecutive segments (a worker builds each region
+def frame_chunks(segment, todo: list[int], workers: int) -> list[list[int]]:
+    """Frames (``segment(i)``: frame i's segment) in runs of consecutive
+    segments (a worker builds each region
     once and reuses the tiles the next one shares): at most
     :data:`SEGMENTS_PER_TASK` segments per run, and split further while
     there are fewer than two runs per worker."""
     groups: dict[int, list[int]] = {}
     for i in todo:
-        groups.setdefault(segment_of(traverse, i), []).append(i)
+        groups.setdefault(segment(i), []).append(i)
     segments = sorted(groups)
     per_task = max(1, min(SEGMENTS_PER_TASK, len(segments) // (2 * workers)))
     chunks = [sum((groups[k] for k in segments[a:a + per_task]), [])
@@ -125,8 +127,8 @@ class FrameMaker:
         self.segment: int | None = None
         self._labels: dict[tuple[int | None, int], HazardLabel] = {}
         self.body_pose = rig_pose(scene.rig)
-        tr = scene.traverse
-        self.step_m = tr.speed_m_per_s / tr.frame_rate_hz
+        #: Where the rover is at each frame (:mod:`slsim.pipeline.drive`).
+        self.drive = Drive(scene)
         #: Night frames lit by the beams alone build only the ground their
         #: light reaches (:mod:`slsim.pipeline.lit_region`): the same frames.
         self.lit_regions = beams_only(scene, request.truth_images)
@@ -139,9 +141,11 @@ class FrameMaker:
             return
         lit = None
         if self.lit_regions:
-            lit = lit_region(self.scene, self.body_pose, self.ground,
-                             segment_frames(self.scene.traverse, segment), self.request.motion_blur_s)
-        world = self.builder.build(segment_stations(self.scene.traverse, segment), lit)
+            frames = self.segment_frames(segment)
+            lit = lit_region(self.scene, self.body_pose,
+                             [(self.rover(i), self.drive.state(i).velocity_m_per_s) for i in frames],
+                             self.request.motion_blur_s)
+        world = self.builder.build(self.segment_stations(segment), lit)
         if self.rs is None:
             self.rs = RenderScene(self.scene, world, self.retuned, self.crop)
         else:
@@ -149,7 +153,31 @@ class FrameMaker:
         self.segment = segment
 
     def rover(self, index: int) -> RoverPose:
-        return rover_pose(self.scene.traverse, frame_time_s(self.scene.traverse, index), self.ground)
+        return self.drive.rover(index, self.ground)
+
+    def segment_of(self, index: int) -> int:
+        """The segment of path frame ``index`` lies on."""
+        if self.scene.traverse.drive == "steady":
+            return segment_of(self.scene.traverse, index)
+        return int(math.floor(self.drive.state(index).distance_m / SEGMENT_M))
+
+    def segment_frames(self, segment: int) -> list[int]:
+        """The set's frames on ``segment`` and the frame either side of each
+        (whose labels mark the transitions of its end frames)."""
+        if self.scene.traverse.drive == "steady":
+            return segment_frames(self.scene.traverse, segment)
+        mine = [i for i in range(self.request.frames) if self.segment_of(i) == segment]
+        return sorted({j for i in mine for j in (i - 1, i, i + 1) if 0 <= j < self.request.frames})
+
+    def segment_stations(self, segment: int) -> list[tuple[float, float, float]]:
+        """Stations of ``segment``'s region: along the path, and beside it
+        where a hand drive weaves."""
+        stations = segment_stations(self.scene.traverse, segment)
+        if self.scene.traverse.drive == "steady":
+            return stations
+        aside = [i for i in self.segment_frames(segment) if self.drive.state(i).lateral_m]
+        extra = [(r.x_m, r.y_m, r.heading_deg) for r in map(self.rover, aside)]
+        return stations + extra
 
     def label(self, index: int) -> HazardLabel:
         """The geometric hazard label of frame ``index`` (see
@@ -167,7 +195,8 @@ class FrameMaker:
 
         rover = self.rover(index)
         up = rover.rotation()[:, 2]
-        points = frame_swath(self.scene, self.body_pose, rover, self.step_m)
+        step_m = self.drive.speed_m_per_s(index) / self.scene.traverse.frame_rate_hz
+        points = frame_swath(self.scene, self.body_pose, rover, step_m)
         heights, surfaces = cast_down(self.rs, points, up)
         h = self.scene.hazard.min_obstacle_height_m if self.scene.hazard else math.inf
         surface_points = points + np.nan_to_num(heights)[:, None] * up
@@ -191,28 +220,32 @@ class FrameMaker:
         moved = [at(translated_pose(pose, s * TRANSITION_M, rover.heading_deg)).hazard for s in (-1.0, 1.0)]
         return mine, any(m != mine.hazard for m in moved)
 
-    def _passes(self, rover: RoverPose, render_seed: int):
+    def _motion(self, index: int, rover: RoverPose) -> tuple[float, float]:
+        """(speed [m/s], direction of motion [deg]) during frame ``index``."""
+        return self.drive.speed_m_per_s(index), rover.heading_deg + self.drive.heading_offset_deg(index)
+
+    def _passes(self, index: int, rover: RoverPose, render_seed: int):
         from slsim.render.motion import motion_blurred_passes
         from slsim.render.passes import render_passes
 
         plane = (rover.position_m, rover.rotation()[:, 2])
-        speed, blur = self.scene.traverse.speed_m_per_s, self.request.motion_blur_s
+        (speed, direction), blur = self._motion(index, rover), self.request.motion_blur_s
         if blur and speed > 0:
             return motion_blurred_passes(self.rs, blur, speed, self.request.motion_method, render_seed,
-                                         heading_deg=rover.heading_deg, ground_plane=plane)
+                                         heading_deg=direction, ground_plane=plane)
         return render_passes(self.rs, seed=render_seed, ground_plane=plane)
 
-    def _mid_exposure_truth(self, rover: RoverPose) -> tuple[dict, dict]:
+    def _mid_exposure_truth(self, index: int, rover: RoverPose) -> tuple[dict, dict]:
         """:meth:`truth_images` where the dots' truth is taken: at
         mid-exposure when the frame is motion-blurred."""
         from slsim.render.motion import translated_pose
 
-        blur, speed = self.request.motion_blur_s, self.scene.traverse.speed_m_per_s
+        blur, (speed, direction) = self.request.motion_blur_s, self._motion(index, rover)
         if not (blur and speed > 0):
             return self.truth_images()
         start = self.rs.pose
         try:
-            self.rs.set_pose(translated_pose(start, speed * blur / 2, rover.heading_deg))
+            self.rs.set_pose(translated_pose(start, speed * blur / 2, direction))
             return self.truth_images()
         finally:
             self.rs.set_pose(start)
@@ -240,11 +273,11 @@ class FrameMaker:
         """Everything of frame ``index`` that needs the Mitsuba scene: its
         passes, dot truth, labels and truth images (the scene is the
         process's own, so this runs on one thread)."""
-        self.enter(segment_of(self.scene.traverse, index))
+        self.enter(self.segment_of(index))
         rover = self.rover(index)
         self.rs.set_pose(posed_rig(self.body_pose, rover))
         render_seed, noise_seed = frame_seeds(self.request.seed, index)
-        passes = self._passes(rover, render_seed)
+        passes = self._passes(index, rover, render_seed)
         swath = self.label(index)
         # The swath label's edge: the previous or the next frame is labelled otherwise.
         swath_edge = any(self.label(j).hazard != swath.hazard for j in (index - 1, index + 1) if j >= 0)
@@ -267,7 +300,7 @@ class FrameMaker:
             record["crop"] = self.crop.to_record()
         truth = None
         if self.request.truth_images:
-            truth, record["truth_objects"] = self._mid_exposure_truth(rover)
+            truth, record["truth_objects"] = self._mid_exposure_truth(index, rover)
         return RenderedFrame(index, record, passes.images, noise_seed, truth)
 
     def expose(self, frame: RenderedFrame) -> tuple[dict, dict]:
@@ -443,7 +476,14 @@ def run_dataset(scene: Scene, out: Path, request: DatasetRequest,
         progress(done, request.frames)
     scene_json = scene.model_dump_json()
     if workers > 1 or scheduler:
-        chunks = frame_chunks(scene.traverse, todo, max(workers, 2))
+        drive = Drive(scene)
+
+        def segment(i: int) -> int:
+            if scene.traverse.drive == "steady":
+                return segment_of(scene.traverse, i)
+            return int(math.floor(drive.state(i).distance_m / SEGMENT_M))
+
+        chunks = frame_chunks(segment, todo, max(workers, 2))
         frames = _on_dask(scene_json, out, request, chunks, workers, scheduler)
     else:
         frames = _in_process(scene_json, out, request, todo)

@@ -27,7 +27,7 @@ import numpy as np
 
 from slsim.config.models import Scene
 from slsim.pipeline.hazard import frame_swath
-from slsim.pipeline.traverse import RoverPose, frame_time_s, posed_rig, rover_pose
+from slsim.pipeline.traverse import RoverPose, posed_rig
 from slsim.world import LitRegion
 
 #: How deep under the terrain plane the beams are followed [m]: deeper
@@ -51,17 +51,17 @@ def beams_only(scene: Scene, truth_images: bool) -> bool:
             and scene.world.terrain_mesh is not None and scene.world.target is None and not truth_images)
 
 
-def lit_region(scene: Scene, body_pose, ground, frames: list[int], blur_s: float | None) -> LitRegion | None:
-    """The :class:`~slsim.world.LitRegion` of ``frames`` (exposures of
-    ``blur_s`` while driving, or still) of a rover standing on ``ground``,
-    or None if a beam never goes :data:`FLOOR_DEPTH_M` under the terrain
-    plane."""
+def lit_region(scene: Scene, body_pose, frames: list[tuple[RoverPose, float]],
+               blur_s: float | None) -> LitRegion | None:
+    """The :class:`~slsim.world.LitRegion` of ``frames`` -- (the rover, its
+    velocity along its heading [m/s], negative reversing) of each;
+    exposures of ``blur_s`` while driving, or still -- or None if a beam
+    never goes :data:`FLOOR_DEPTH_M` under the terrain plane."""
     tr = scene.traverse
-    step_m = tr.speed_m_per_s / tr.frame_rate_hz
     polygons = []
-    for i in frames:
-        rover = rover_pose(tr, frame_time_s(tr, i), ground)
-        drive_m = tr.speed_m_per_s * blur_s if blur_s else 0.0
+    for rover, velocity in frames:
+        step_m = abs(velocity) / tr.frame_rate_hz
+        drive_m = velocity * blur_s if blur_s else 0.0
         points = frame_polygon(scene, body_pose, rover, drive_m, step_m)
         if points is None:
             return None
@@ -77,7 +77,7 @@ def frame_polygon(scene: Scene, body_pose, rover: RoverPose, drive_m: float, ste
     from slsim.rig import intersect_plane, terrain_plane
 
     pose = posed_rig(body_pose, rover)
-    poses = [pose] + ([translated_pose(pose, drive_m, rover.heading_deg)] if drive_m > 0 else [])
+    poses = [pose] + ([translated_pose(pose, drive_m, rover.heading_deg)] if drive_m else [])
     point, normal = terrain_plane(scene)
     floor = point - np.array([0.0, 0.0, FLOOR_DEPTH_M])
     points, margin = [frame_swath(scene, body_pose, rover, step_m)[:, :2]], MARGIN_M

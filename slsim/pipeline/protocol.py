@@ -118,7 +118,7 @@ _METERINGS: dict = {}
 def meter(scene: Scene, crop: str | None = None) -> Metering:
     """Render the clear metering frames of ``scene`` (module doc) and
     measure its dots; kept per scene and crop."""
-    from slsim.pipeline.dataset import FrameMaker, segment_of
+    from slsim.pipeline.dataset import FrameMaker
     from slsim.pipeline.sets import DatasetRequest
     from slsim.pipeline.traverse import posed_rig
     from slsim.render.passes import render_passes
@@ -130,7 +130,7 @@ def meter(scene: Scene, crop: str | None = None) -> Metering:
         maker = FrameMaker(clear, DatasetRequest(frames=n, seed=METERING_SEED, crop=crop))
         lasers, ambients = [], []
         for i in range(n):
-            maker.enter(segment_of(clear.traverse, i))
+            maker.enter(maker.segment_of(i))
             rover = maker.rover(i)
             maker.rs.set_pose(posed_rig(maker.body_pose, rover))
             plane = (rover.position_m, rover.rotation()[:, 2])

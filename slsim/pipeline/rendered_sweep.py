@@ -203,12 +203,12 @@ class RenderedSweep:
     def score_frame(self, index: int) -> list[dict]:
         """Render frame ``index`` and score every (wavelength, power) on it:
         one :func:`frame_record` per grid point, wavelength-major."""
-        from slsim.pipeline.dataset import frame_seeds, segment_of
+        from slsim.pipeline.dataset import frame_seeds
         from slsim.pipeline.traverse import posed_rig
         from slsim.render.passes import render_passes
 
         m = self.maker
-        m.enter(segment_of(self.scene.traverse, index))
+        m.enter(m.segment_of(index))
         rs = m.rs
         rover = m.rover(index)
         rs.set_pose(posed_rig(m.body_pose, rover))

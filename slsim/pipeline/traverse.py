@@ -67,10 +67,15 @@ def frame_time_s(traverse: Traverse, frame: int) -> float:
     return frame / traverse.frame_rate_hz
 
 
-def rover_pose(traverse: Traverse, time_s: float, ground: HeightFunction | None = None) -> RoverPose:
-    """The rover at ``time_s``: on its path, standing on ``ground`` (flat at
-    z = 0 when ``None``), pitched and rolled by its wheels' heights."""
-    xy, heading = path_point(traverse, traverse.speed_m_per_s * time_s)
+def rover_pose(traverse: Traverse, time_s: float, ground: HeightFunction | None = None, lateral_m: float = 0.0,
+               distance_m: float | None = None) -> RoverPose:
+    """The rover at ``time_s`` (or ``distance_m`` along its path, when
+    given): on its path, ``lateral_m`` to the right of it, standing on
+    ``ground`` (flat at z = 0 when ``None``), pitched and rolled by its
+    wheels' heights."""
+    xy, heading = path_point(traverse, traverse.speed_m_per_s * time_s if distance_m is None else distance_m)
+    if lateral_m:
+        xy = xy + lateral_m * forward(heading - 90.0)
     if ground is None:
         return RoverPose(float(xy[0]), float(xy[1]), 0.0, heading)
     f, left = forward(heading), forward(heading + 90.0)
