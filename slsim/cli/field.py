@@ -116,3 +116,61 @@ def fit_power(
                    f"{c.obstacle_accuracy:.3f}, false alarms {c.false_alarm_rate:.3f}, F1 {c.f1:.3f}")
     if out is not None:
         typer.echo(f"fit: {out / 'fit.json'}\nplot: {result['plot']}")
+
+
+@app.command()
+def screen(
+    scenes: List[Path] = typer.Argument(..., metavar="SCENE...", help="The conditions' scene files (Fig. 13: "
+                                        "the night and day 1.2 m; the 0.7 m day scene is held out).",
+                                        show_default=False),
+    unknowns_: str = typer.Option(..., "--unknowns", help="Comma-separated unknowns to screen (`slsim unknowns`).",
+                                  show_default=False),
+    out: Path = typer.Option(..., "-o", "--out", help="Folder for the sets (resumable), screening.json and "
+                             "screening.png.", show_default=False),
+    frames: int = typer.Option(100, "--frames", help="Frames per condition and point."),
+    trajectories: int = typer.Option(4, "--trajectories", help="Morris trajectories (points: r (k + 1))."),
+    levels: int = typer.Option(4, "--levels", help="Morris grid levels."),
+    seed: int = typer.Option(0, "--seed", help="Seed of the design and of every set."),
+    as_json: bool = JsonOpt,
+) -> None:
+    """Morris screening (SALib) of the Fig. 13 cells -- obstacle accuracy,
+    false alarms and F1 per condition -- against each unknown over its
+    prior: a small set per condition at every design point, made under the
+    protocol and scored at its F1-best T."""
+    from slsim.pipeline.screening import fig13_evaluator, plot_screening, screen_with, screened_unknowns
+    from slsim.products.io import to_json
+
+    if frames < 2 or trajectories < 2 or levels < 2:
+        _fail(f"--frames, --trajectories and --levels: each at least 2 (got {frames}, {trajectories}, {levels})")
+    cfgs = {}
+    for path in scenes:
+        cfg = _load(path)
+        if cfg.name == HELD_OUT:
+            _fail(f"{path}: {cfg.name} is held out for the blind prediction; screen the night and day 1.2 m scenes")
+        if cfg.name in cfgs:
+            _fail(f"{path}: a second scene named {cfg.name}")
+        cfgs[cfg.name] = cfg
+    names = [n.strip() for n in unknowns_.split(",") if n.strip()]
+    try:
+        chosen = screened_unknowns(cfgs, names)
+    except ValueError as exc:
+        _fail(str(exc))
+    if len(chosen) < 1:
+        _fail("--unknowns: name at least one unknown")
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    with _run_failures(), Progress(TextColumn("screen"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
+                                   transient=True) as bar:
+        task = bar.add_task("points", total=trajectories * (len(chosen) + 1))
+        result = screen_with(fig13_evaluator(cfgs, frames, out, seed), chosen, trajectories, levels, seed,
+                             progress=lambda d, t: bar.update(task, completed=d))
+        from slsim.products.atomic import committed_files
+
+        with committed_files(out / "screening.json") as (tmp,):
+            tmp.write_text(to_json({"conditions": sorted(cfgs), "frames": frames, **result.to_dict()}) + "\n")
+        plot = plot_screening(result, out / "screening.png")
+    if as_json:
+        _print_json({"conditions": sorted(cfgs), **result.to_dict(), "plot": str(plot)})
+        return
+    typer.echo(result.table())
+    typer.echo(f"screening: {out / 'screening.json'}\nplot: {plot}")

@@ -126,13 +126,9 @@ def plot_power_fit(fit: PowerFit, path: Path) -> Path:
     """The profile log-likelihood over the power grid with the fit's
     interval, and each condition's obstacle accuracy and false-alarm rate
     against the power (PNG)."""
-    import matplotlib
+    from slsim.pipeline.figures import pyplot, save_png
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from slsim.products.atomic import committed_files
-
+    plt = pyplot()
     f = fit.fit
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.4, 6.4), sharex=True)
     ll = [v - max(f.log_likelihood) for v in f.log_likelihood]
@@ -152,8 +148,4 @@ def plot_power_fit(fit: PowerFit, path: Path) -> Path:
     bottom.set_xlabel("laser power [mW]")
     bottom.set_ylabel("rate")
     bottom.legend(fontsize=7)
-    fig.tight_layout()
-    with committed_files(Path(path)) as (tmp,):
-        fig.savefig(tmp, format="png", dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return save_png(fig, path)
