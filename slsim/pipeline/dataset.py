@@ -36,7 +36,7 @@ from slsim.pipeline.lit_region import beams_only, lit_region
 # What a set is, its seeds and its files (re-exported: they were born here).
 from slsim.pipeline.sets import (DatasetRequest, check_dataset_dir, finish_set, frame_seeds, identity,  # noqa: F401
                                  request_crop, write_frame)
-from slsim.pipeline.traverse import RoverPose, frame_time_s, posed_rig, rover_pose
+from slsim.pipeline.traverse import RoverPose, frame_time_s, posed_rig
 from slsim.products import dataset as layout
 from slsim.products.atomic import committed_files
 from slsim.products.io import to_json, write_dn_frame, write_passes_exr
