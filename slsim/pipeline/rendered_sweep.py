@@ -71,13 +71,9 @@ class RenderedSweepRequest:
     crop: str | None = None
 
     def check(self) -> None:
-        from slsim.pipeline.crop import check_consumer
+        from slsim.pipeline.sets import check_frames_seed_crop
 
-        check_consumer(self.crop)
-        if self.frames < 1:
-            raise ValueError(f"--frames: must be >= 1 (got {self.frames})")
-        if not 0 <= self.seed < 2**63:
-            raise ValueError(f"--seed: must be in [0, 2^63) (got {self.seed})")
+        check_frames_seed_crop(self.frames, self.seed, self.crop)
         if not 0 < self.target_rate < 1:
             raise ValueError(f"--target-rate: must be in (0, 1) (got {self.target_rate})")
 

@@ -23,6 +23,18 @@ from slsim.products.atomic import OutputError, check_output_dir, committed_files
 from slsim.products.io import to_json
 
 
+def check_frames_seed_crop(frames: int, seed: int, crop: str | None) -> None:
+    """What every rendered run asks for, refused as its options name it:
+    ``--crop`` a known consumer, ``--frames`` >= 1, ``--seed`` in [0, 2^63)."""
+    from slsim.pipeline.crop import check_consumer
+
+    check_consumer(crop)
+    if frames < 1:
+        raise ValueError(f"--frames: must be >= 1 (got {frames})")
+    if not 0 <= seed < 2**63:
+        raise ValueError(f"--seed: must be in [0, 2^63) (got {seed})")
+
+
 @dataclass(frozen=True)
 class DatasetRequest:
     """What ``slsim dataset`` was asked for (checked before any work)."""
@@ -41,14 +53,9 @@ class DatasetRequest:
     crop: str | None = None
 
     def check(self) -> None:
-        from slsim.pipeline.crop import check_consumer
         from slsim.pipeline.render_job import MOTION_METHODS
 
-        check_consumer(self.crop)
-        if self.frames < 1:
-            raise ValueError(f"--frames: must be >= 1 (got {self.frames})")
-        if not 0 <= self.seed < 2**63:
-            raise ValueError(f"--seed: must be in [0, 2^63) (got {self.seed})")
+        check_frames_seed_crop(self.frames, self.seed, self.crop)
         t = self.motion_blur_s
         if t is not None and not (math.isfinite(t) and t >= 0):
             raise ValueError(f"--motion-blur-s: must be a finite number of seconds >= 0 (got {t})")
