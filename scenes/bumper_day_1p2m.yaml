@@ -14,6 +14,10 @@ environment:
 protocol:
   shutter: dots_at_target
   target_dn: 230
+# Seed 000 Sec VI drove the rover by hand: 0-20 cm/s (mostly 10), stopping
+# at obstacles, reversing and weaving past them (slsim.pipeline.drive).
+traverse:
+  drive: hand
 # Each day test's Sun is an unknown: seed 000 gives neither date nor time.
 unknowns:
   - name: sun_elevation

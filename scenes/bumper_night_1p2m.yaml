@@ -14,6 +14,10 @@ protocol:
   # Longer than the day rule (an unknown, below): 3x puts ~1.4 mm of travel
   # into each night frame at 10 cm/s.
   shutter_scale: 3
+# Seed 000 Sec VI drove the rover by hand: 0-20 cm/s (mostly 10), stopping
+# at obstacles, reversing and weaving past them (slsim.pipeline.drive).
+traverse:
+  drive: hand
 unknowns:
   - name: night_shutter_scale
     fields: [protocol.shutter_scale]

@@ -22,7 +22,7 @@ camera:
 world:
 {world}
 render: {{window_px: 10, laser_spp: 64, window_spp: 16}}
-traverse: {{speed_m_per_s: {speed}}}
+traverse: {{speed_m_per_s: {speed}, drive: steady}}
 """
 GRAVEL = """\
   terrain_mesh: {size_x_m: 3.6, size_y_m: 5.0, centre_y_m: 2.0, grid_spacing_m: 0.02}

@@ -18,7 +18,7 @@ def _coarse(**overrides):
 
 
 def test_the_steady_drive_is_the_path_at_constant_speed():
-    scene = _coarse(**{"traverse.turn_rate_deg_per_s": 2.0})
+    scene = _coarse(**{"traverse.drive": "steady", "traverse.turn_rate_deg_per_s": 2.0})
     drive = Drive(scene)
     for i in (0, 3, 17):
         assert drive.rover(i) == rover_pose(scene.traverse, frame_time_s(scene.traverse, i))

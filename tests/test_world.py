@@ -153,7 +153,7 @@ def test_the_share_of_obstacle_frames_is_the_share_asked_for(renderer):
     so they are not independent tosses). Doubling the cells' area fails it."""
     from slsim.pipeline.dataset import DatasetRequest, FrameMaker
 
-    scene = _coarse(**{"world.rocks": [], "world.rock_field.density_per_m2": 0.0,
+    scene = _coarse(**{"traverse.drive": "steady", "world.rocks": [], "world.rock_field.density_per_m2": 0.0,
                        "world.obstacles": {"share": 0.35}})
     n = 1000
     maker = FrameMaker(scene, DatasetRequest(frames=n))

@@ -1,6 +1,7 @@
-"""``slsim unknowns`` and ``slsim fit-power``: the inputs of a scene that
-no seed paper gives, with their priors, sources and status, and the fit
-of the laser power to seed 000's field counts (README, "Field validation")."""
+"""``slsim unknowns``, ``slsim fit-power``, ``slsim fit`` and ``slsim
+screen``: the inputs of a scene that no seed paper gives, with their
+priors, sources and status; their screening and their fit to seed 000's
+field counts (README, "Field validation")."""
 
 from __future__ import annotations
 
@@ -118,6 +119,112 @@ def fit_power(
         typer.echo(f"fit: {out / 'fit.json'}\nplot: {result['plot']}")
 
 
+def _rendered_grid(specs: list[str]) -> dict[str, list[float]]:
+    """``--vary NAME=A:B:N`` (or ``NAME=v1,v2,...``) as name -> values; exit 2 on a bad one."""
+    from slsim.design.sweep import parse_axis
+
+    grid = {}
+    for spec in specs:
+        name, sep, values = spec.partition("=")
+        name = name.strip()
+        if not sep or not name or not values.strip():
+            _fail(f"--vary {spec!r}: give NAME=A:B:N or NAME=v1,v2,...")
+        try:
+            grid[name] = ([float(v) for v in values.split(",")] if "," in values
+                          else parse_axis(values, f"--vary {name}"))
+        except ValueError as exc:
+            _fail(f"--vary {spec!r}: {exc}")
+        if len(set(grid[name])) < 2:
+            _fail(f"--vary {spec!r}: give at least two values")
+    return grid
+
+
+def _fit_scenes(scenes: List[Path], what: str) -> dict:
+    """The Fig. 13 conditions to fit, by name; the held-out one refused (exit 2)."""
+    from slsim.scoring.confusion import PAPER_FIG13
+
+    cfgs = {}
+    for path in scenes:
+        cfg = _load(path)
+        if cfg.name == HELD_OUT:
+            _fail(f"{path}: {cfg.name} is held out for the blind prediction; {what} the night and day 1.2 m scenes")
+        if cfg.name in cfgs:
+            _fail(f"{path}: a second scene named {cfg.name}")
+        cfgs[cfg.name] = cfg
+    return cfgs
+
+
+@app.command()
+def fit(
+    scenes: List[Path] = typer.Argument(..., metavar="SCENE...", help="The conditions to fit jointly (seed 000 "
+                                        "Fig. 13's night and day 1.2 m; the 0.7 m day scene is held out).",
+                                        show_default=False),
+    vary: List[str] = typer.Option([], "--vary", help="A rendered unknown and its grid, NAME=A:B:N[:log] or "
+                                   "NAME=v1,v2,... (repeatable: the grid is their product).", show_default=False),
+    powers: str = typer.Option("0.02:0.4:13:log", "--laser-power-w", help="The power grid [W] (re-exposed, no "
+                               "render): A:B:N or A:B:N:log."),
+    out: Path = typer.Option(..., "-o", "--out", help="Folder for the sets (resumable), fit.json and fit.png.",
+                             show_default=False),
+    frames: int = typer.Option(300, "--frames", help="Frames per condition and rendered point."),
+    seed: int = typer.Option(0, "--seed", help="Render and noise seed of every set."),
+    as_json: bool = JsonOpt,
+) -> None:
+    """Fit the laser power and the rendered unknowns jointly to seed 000's
+    Fig. 13 counts: a protocol set per condition at every rendered point,
+    re-exposed at every power, scored at its F1-best T; the binomial
+    likelihood of the paper's TP/FN and FP/TN summed over the conditions
+    and profiled for each unknown."""
+    from slsim.design.sweep import parse_axis
+    from slsim.pipeline.joint_fit import fit_unknowns, plot_joint_fit
+    from slsim.products.io import to_json
+    from slsim.scoring.confusion import PAPER_FIG13
+    from slsim.scoring.likelihood import interval_text
+
+    cfgs = _fit_scenes(scenes, "fit")
+    for name in cfgs:
+        if name not in PAPER_FIG13:
+            _fail(f"scene {name!r} is no Fig. 13 condition ({', '.join(PAPER_FIG13)})")
+    grid = _rendered_grid(vary)
+    try:
+        power_grid = parse_axis(powers, "--laser-power-w")
+    except ValueError as exc:
+        _fail(str(exc))
+    if len(power_grid) < 3 or min(power_grid) <= 0:
+        _fail(f"--laser-power-w: give at least three powers > 0 W (got {powers!r})")
+    if frames < 2:
+        _fail(f"--frames: at least 2 (got {frames})")
+    for name, values in grid.items():
+        owners = [c for c in cfgs.values() if any(u.name == name for u in c.unknowns)]
+        if not owners:
+            _fail(f"--vary {name}: no scene has this unknown (`slsim unknowns`)")
+        lo, hi = next(u.prior for u in owners[0].unknowns if u.name == name)
+        if min(values) < lo or max(values) > hi:
+            _fail(f"--vary {name}: the grid leaves the prior [{lo:g}, {hi:g}]")
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    cells = len(power_grid) * len(cfgs)
+    for values in grid.values():
+        cells *= len(values)
+    with _run_failures(), Progress(TextColumn("fit"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
+                                   transient=True) as bar:
+        task = bar.add_task("cells", total=cells)
+        result = fit_unknowns(cfgs, {n: PAPER_FIG13[n] for n in cfgs}, grid, power_grid, frames, out, seed,
+                              progress=lambda d, t: bar.update(task, completed=d))
+        from slsim.products.atomic import committed_files
+
+        document = {"conditions": sorted(cfgs), "frames": frames, "seed": seed, **result.to_dict()}
+        with committed_files(out / "fit.json") as (tmp,):
+            tmp.write_text(to_json(document) + "\n")
+        plot = plot_joint_fit(result, out / "fit.png")
+    if as_json:
+        _print_json({**document, "plot": str(plot)})
+        return
+    typer.echo(f"fitted jointly to {', '.join(sorted(cfgs))} ({frames} frames per condition and point):")
+    for name, p in result.profiles.items():
+        typer.echo(f"  {name}: {interval_text(p, 'W' if name == 'laser_power' else '')}")
+    typer.echo(f"fit: {out / 'fit.json'}\nplot: {plot}")
+
+
 @app.command()
 def screen(
     scenes: List[Path] = typer.Argument(..., metavar="SCENE...", help="The conditions' scene files (Fig. 13: "
@@ -142,14 +249,7 @@ def screen(
 
     if frames < 2 or trajectories < 2 or levels < 2:
         _fail(f"--frames, --trajectories and --levels: each at least 2 (got {frames}, {trajectories}, {levels})")
-    cfgs = {}
-    for path in scenes:
-        cfg = _load(path)
-        if cfg.name == HELD_OUT:
-            _fail(f"{path}: {cfg.name} is held out for the blind prediction; screen the night and day 1.2 m scenes")
-        if cfg.name in cfgs:
-            _fail(f"{path}: a second scene named {cfg.name}")
-        cfgs[cfg.name] = cfg
+    cfgs = _fit_scenes(scenes, "screen")
     names = [n.strip() for n in unknowns_.split(",") if n.strip()]
     try:
         chosen = screened_unknowns(cfgs, names)

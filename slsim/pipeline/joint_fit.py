@@ -1,0 +1,154 @@
+"""Fit the influential unknowns jointly to the field's Fig. 13 counts
+(README, "Field validation"; statistics in :mod:`slsim.scoring.likelihood`).
+
+The fit is a grid. Unknowns that change rays (gravel albedo spread, lens
+blur, ...) are *rendered*: at every point of their grid (the cartesian
+product of each one's values) every condition gets a labelled set, made
+under its protocol with its passes kept, in ``OUT/sets/<k>/<condition>``
+(finished sets, so an interrupted fit resumes). The laser power is linear
+and costs no render: each set is re-exposed at every power of its grid
+(:func:`slsim.pipeline.field_fit.score_at_power`, the protocol's shutter
+and F1-best T at that power). The binomial log-likelihood of the field's
+TP/FN and FP/TN, summed over the conditions, fills a table over
+(rendered point, power); each unknown's profile (the table maximised over
+the others) gives its best value and chi-square 1-dof interval.
+
+Every condition's set at a point shares its render seed, so a step along a
+rendered unknown changes that unknown and nothing else (common random
+numbers): the table is smooth where the physics is.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from slsim.config.models import Scene
+from slsim.scoring.confusion import Confusion
+from slsim.scoring.likelihood import ProfileFit, profile_fit, simulated_log_likelihood
+
+#: The unknown fitted by re-exposure rather than by rendering.
+POWER = "laser_power"
+
+
+@dataclass(frozen=True)
+class JointFit:
+    """A grid fit: the rendered grid, the power grid, log L over both, each
+    unknown's profile, and the scored points."""
+
+    rendered: dict[str, tuple[float, ...]]
+    powers_w: tuple[float, ...]
+    points: tuple[tuple[float, ...], ...]   # rendered values of point k
+    log_likelihood: np.ndarray              # (len(points), len(powers_w))
+    profiles: dict[str, ProfileFit]
+    scored: tuple[dict, ...]
+
+    def best(self) -> dict[str, float]:
+        """The values at the table's maximum."""
+        k, j = np.unravel_index(int(np.nanargmax(self.log_likelihood)), self.log_likelihood.shape)
+        return {**dict(zip(self.rendered, self.points[k])), POWER: self.powers_w[j]}
+
+    def to_dict(self) -> dict:
+        return {"rendered": {n: list(v) for n, v in self.rendered.items()}, "laser_power_w": list(self.powers_w),
+                "best": self.best(), "profiles": {n: p.to_dict() for n, p in self.profiles.items()},
+                "log_likelihood": self.log_likelihood.tolist(), "points": list(self.scored)}
+
+
+def grid_points(rendered: dict[str, list[float]]) -> list[tuple[float, ...]]:
+    """Every combination of the rendered unknowns' values (the first varies slowest)."""
+    return list(itertools.product(*(sorted(float(v) for v in values) for values in rendered.values())))
+
+
+def profile(values: list[float], axis_of_point, table: np.ndarray) -> ProfileFit:
+    """One unknown's profile: for each of its ``values``, the table's
+    maximum over every cell where ``axis_of_point(cell) == value``."""
+    ll = [max(table[cell] for cell in np.ndindex(table.shape) if axis_of_point(cell) == v) for v in values]
+    return profile_fit(values, ll)
+
+
+def condition_set(scene: Scene, values: dict[str, float], frames: int, folder: Path, seed: int,
+                  crop: str | None) -> Path:
+    """The condition's set at the rendered ``values`` (its own unknowns
+    only), under its protocol, with passes: made, or finished if begun."""
+    from slsim.config.unknowns import with_values
+    from slsim.pipeline.dataset import run_dataset
+    from slsim.pipeline.protocol import apply_protocol
+    from slsim.pipeline.sets import DatasetRequest
+
+    own = {n: v for n, v in values.items() if any(u.name == n for u in scene.unknowns)}
+    varied, request = apply_protocol(with_values(scene, own),
+                                     DatasetRequest(frames=frames, seed=seed, reference_frames=True, exr=True,
+                                                    crop=crop))
+    run_dataset(varied, folder, request)
+    return folder
+
+
+def fit_unknowns(scenes: dict[str, Scene], field: dict[str, Confusion], rendered: dict[str, list[float]],
+                 powers_w, frames: int, out: Path, seed: int = 0, crop: str | None = "detector",
+                 progress=None) -> JointFit:
+    """Fit the laser power (re-exposed on ``powers_w``) and the
+    ``rendered`` unknowns (name -> values) to ``field``'s counts over the
+    conditions' ``scenes`` (module doc). ``progress(done, total)`` counts
+    scored (point, power, condition) cells."""
+    from slsim.pipeline.field_fit import score_at_power
+
+    missing = sorted(set(field) - set(scenes))
+    if missing:
+        raise ValueError(f"no scene for condition(s) {', '.join(missing)}")
+    for name in rendered:
+        if name == POWER:
+            raise ValueError(f"{POWER}: is fitted by re-exposure on the power grid, not rendered")
+        if not any(u.name == name for s in scenes.values() for u in s.unknowns):
+            raise ValueError(f"no condition has the unknown {name!r}")
+    points = grid_points(rendered)
+    powers = sorted(float(p) for p in powers_w)
+    table = np.zeros((len(points), len(powers)))
+    scored, total = [], len(points) * len(powers) * len(field)
+    work = Path(out) / "reexposed"
+    for k, point in enumerate(points):
+        values = dict(zip(rendered, point))
+        sets = {name: condition_set(scenes[name], values, frames, Path(out) / "sets" / f"{k:04d}" / name,
+                                    seed, crop) for name in field}
+        for j, p in enumerate(powers):
+            for name, counts in field.items():
+                s = score_at_power(sets[name], p, work, condition=name)
+                table[k, j] += simulated_log_likelihood(counts, s.confusion)
+                scored.append({"point": k, **values, **s.to_dict()})
+                if progress:
+                    progress(len(scored), total)
+    if work.is_dir() and not any(work.iterdir()):
+        work.rmdir()
+    names = list(rendered)
+    profiles = {n: profile(sorted(float(v) for v in rendered[n]), lambda c, i=i: points[c[0]][i], table)
+                for i, n in enumerate(names)}
+    profiles[POWER] = profile(powers, lambda c: powers[c[1]], table)
+    return JointFit({n: tuple(sorted(float(v) for v in rendered[n])) for n in names}, tuple(powers),
+                    tuple(points), table, profiles, tuple(scored))
+
+
+def plot_joint_fit(fit: JointFit, path: Path) -> Path:
+    """Each unknown's profile log-likelihood with its interval (PNG)."""
+    from slsim.pipeline.figures import pyplot, save_png
+
+    plt = pyplot()
+    names = list(fit.profiles)
+    fig, axes = plt.subplots(1, len(names), figsize=(3.4 * len(names), 3.2), squeeze=False)
+    top = float(np.nanmax(fit.log_likelihood))
+    for ax, name in zip(axes[0], names):
+        p = fit.profiles[name]
+        scale = 1e3 if name == POWER else 1.0
+        ax.plot([scale * v for v in p.values], [v - top for v in p.log_likelihood], "o-")
+        ax.axvline(scale * p.best, color="k", lw=0.8)
+        for end in (p.low, p.high):
+            if end is not None:
+                ax.axvline(scale * end, color="k", ls="--", lw=0.8)
+        if name == POWER:
+            ax.set_xscale("log")
+        ax.set_xlabel(f"{name}{' [mW]' if name == POWER else ''}")
+        ax.set_title(f"best {scale * p.best:.3g}", fontsize=9)
+    axes[0][0].set_ylabel("profile log L - log L_max")
+    fig.suptitle("unknowns fitted jointly to seed 000 Fig. 13 (night and day 1.2 m)", fontsize=9)
+    return save_png(fig, path)
