@@ -16,13 +16,31 @@ def test_the_shutter_rule_is_the_arithmetic_of_seed_000(scene_kit):
     t = 230 / (0.0255 (2.5e6 + 5)) = 3.6078 ms; at twice the laser power
     the median is 4.5 Me-/s; a night shutter scale of 3 triples it."""
     scene = scene_kit.load("bumper_day_1p2m")
-    m = Metering(np.array([1e6, 2e6, 3e6]), np.array([5e5, 5e5, 5e5]))
+    m = Metering(np.array([[1e6], [2e6], [3e6]]), np.array([[5e5], [5e5], [5e5]]))
     assert m.shutter_s(scene) == pytest.approx(230 / (0.0255 * (2.5e6 + 5)), rel=1e-9)
     assert m.shutter_s(scene, laser_scale=2.0) == pytest.approx(230 / (0.0255 * (4.5e6 + 5)), rel=1e-9)
     raw = scene.model_dump()
     raw["protocol"]["shutter_scale"] = 3.0
     tripled = type(scene).model_validate(raw)
     assert m.shutter_s(tripled) == pytest.approx(3 * m.shutter_s(scene), rel=1e-12)
+
+
+def test_the_brightest_pixel_is_found_anew_at_every_laser_power(scene_kit):
+    """By day a sunlit pebble in a dot's box can outshine a faint dot. Box
+    pixels (laser, ambient) in Me-/s: dot A (1, 0.5) beside a pebble
+    (0, 2), dot B (3, 0.5) and dot C (2, 0.5), with pixels off the image.
+    Peaks at 1x: 2 (the pebble), 3.5, 2.5 -> median 2.5; at 3x: 3.5 (dot A
+    now), 9.5, 6.5 -> median 6.5; at 0.5x: 2, 2, 1.5 -> median 2. A peak
+    chosen once at 1x and scaled gives 1.75 at 0.5x."""
+    scene = scene_kit.load("bumper_day_1p2m")
+    nan = np.nan
+    m = Metering(np.array([[1e6, 0.0], [3e6, nan], [2e6, nan]]), np.array([[5e5, 2e6], [5e5, nan], [5e5, nan]]))
+    k = 0.0255
+    assert m.level_e_per_s() == pytest.approx(2.5e6)
+    assert m.level_e_per_s(3.0) == pytest.approx(6.5e6)
+    assert m.level_e_per_s(0.5) == pytest.approx(2.0e6)
+    assert m.shutter_s(scene, laser_scale=0.5) == pytest.approx(230 / (k * (2.0e6 + 5)), rel=1e-9)
+    assert m.to_record() == {"dots": 3, "median_laser_e_per_s": 2e6, "median_ambient_e_per_s": 5e5}
 
 
 def test_the_clear_world_keeps_the_ground_and_drops_every_obstacle(scene_kit):

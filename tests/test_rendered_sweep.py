@@ -362,3 +362,33 @@ def test_the_sun_models_side_by_side_differ_only_in_their_sun():
     with pytest.raises(ValueError, match="no Sun"):
         sun_variant(load("bumper_night_1p2m"), "lunar")
     assert ROOT.is_dir()
+
+
+@pytest.mark.render
+def test_the_sweeps_protocol_shutter_is_the_one_a_set_at_that_line_and_power_would_get(renderer, scene_kit):
+    """Under the protocol every grid point gets the shutter that puts the
+    clear-ground dots at 230 DN. The sweep meters once, on retuned laser
+    windows, and scales by power; a set made at that line and power meters
+    its own clear world with a full render (slsim.pipeline.protocol.meter).
+    Both must give the same shutter: at the scene's line, at 800 nm (no
+    filter, so the light passes; a different quantum efficiency) and at
+    three times the power."""
+    from slsim.pipeline.protocol import meter
+    from slsim.pipeline.rendered_sweep import RenderedSweepRequest, sweep_meterings
+
+    scene = _small(scene_kit, **{"camera.filter": 1.0, "camera.speckle": None, "protocol.metering_frames": 2})
+    grid = SweepGrid((0.05, 0.15), (660.0, 800.0), filter_mode="fixed")
+    meterings = sweep_meterings(scene, grid, RenderedSweepRequest(frames=2, seed=4))
+    proj = scene.projectors[0]
+
+    def direct(wavelength_nm, power_w):
+        moved = with_overrides(scene.model_dump(), {"projectors": [dict(proj.model_dump(), wavelength_nm=wavelength_nm,
+                                                                        power_w=power_w)]})
+        return meter(moved).shutter_s(moved)
+
+    for lam, power in ((660.0, proj.power_w), (800.0, proj.power_w), (660.0, 3 * proj.power_w)):
+        swept = meterings[lam].shutter_s(scene, laser_scale=power / proj.power_w)
+        assert swept == pytest.approx(direct(lam, power), rel=0.01), (lam, power)
+    # what is compared moves: the laser is fainter at 800 nm (the QE falls), and 3x the power shortens the shutter
+    assert np.nanmedian(meterings[800.0].laser_e_per_s) < 0.8 * np.nanmedian(meterings[660.0].laser_e_per_s)
+    assert meterings[660.0].shutter_s(scene, laser_scale=3.0) < 0.9 * meterings[660.0].shutter_s(scene)

@@ -77,6 +77,9 @@ def sweep(scene: Path = SceneArg,
           threshold_dn: float = typer.Option(50.0, "--threshold-dn", help="Detector threshold [DN]."),
           crop: Optional[str] = typer.Option(None, "--crop", help="With --rendered: render only the pixels "
                                              "`detector` reads (slsim dataset --crop's).", show_default=False),
+          target_false_alarm_rate: Optional[float] = typer.Option(
+              None, "--target-false-alarm-rate", help="With --rendered: report the power whose frame-level false-alarm "
+              "rate falls to this (default: seed 000 Fig. 13's for its conditions).", show_default=False),
           as_json: bool = JsonOpt) -> None:
     """Seed 000 Eq. 1's laser-to-Sun contrast over a laser power x wavelength
     grid, closed form (Eq. 1-5): OUT/sweep.csv, OUT/sweep.png (heat maps
@@ -110,11 +113,23 @@ def sweep(scene: Path = SceneArg,
             except ValueError as exc:  # named by the option that set it
                 raise ValueError(str(exc).replace("background:", "--background:", 1)
                                  .replace("threshold_dn:", "--threshold-dn:", 1)) from None
-            request = RenderedSweepRequest(frames, seed, params, target_rate, crop=crop)
+            request = RenderedSweepRequest(frames, seed, params, target_rate, crop=crop,
+                                           target_false_alarm_rate=target_false_alarm_rate)
             request.check()
+        elif target_false_alarm_rate is not None:
+            raise ValueError("--target-false-alarm-rate: only with --rendered")
     except ValueError as exc:
         _fail(str(exc))
     cfg = _load(scene)
+    if rendered:
+        from dataclasses import replace
+
+        from slsim.pipeline.rendered_sweep import sweep_protocol
+        from slsim.scoring.confusion import PAPER_FIG13
+
+        if target_false_alarm_rate is None and cfg.name in PAPER_FIG13:
+            request = replace(request, target_false_alarm_rate=PAPER_FIG13[cfg.name].false_alarm_rate)
+        request = sweep_protocol(cfg, request)
     try:
         out = check_output_dir(out, "-o", REPORT)
     except OutputError as exc:
@@ -158,8 +173,14 @@ def sweep(scene: Path = SceneArg,
                                          "by_wavelength_nm": {f"{w:g}": p for w, p in v.items()}}
                                         for k, v in answer.items()]}
     if rendered:
+        from slsim.pipeline.rendered_sweep import protocol_shutters
+
         report["rendered"] = {"frames": frames, "seed": seed, "target_detection_rate": target_rate,
-                              "detector": {"background": background, "threshold_dn": threshold_dn},
+                              "target_false_alarm_rate": request.target_false_alarm_rate,
+                              "detector": {"background": background, "threshold_dn": request.detector.threshold_dn},
+                              "shutter": "protocol: dots on clear ground at "
+                                         f"{cfg.protocol.target_dn:g} DN per grid point" if protocol_shutters(cfg)
+                              else "one per frame (the scene's camera)",
                               "power_for_target_rate": answers}
     with _run_failures(), committed_directory(out) as staging:
         with open(staging / "sweep.csv", "w", newline="") as f:
@@ -209,5 +230,9 @@ def _say(cfg, rows: list[dict], report: dict, filter_mode: str, out: Path) -> No
                         f"{'?' if hi is None or not math.isfinite(hi) else f'{hi * 1e3:.3g}'} mW)")
             e = a["sun_elevation_deg"]
             where = "no Sun" if e is None or e != e else f"Sun {e:g} deg"
+            if a.get("target_false_alarm_rate") is not None:
+                pf = a["power_for_false_alarm_rate_w"]
+                cell += (f"; false alarms at {100 * a['target_false_alarm_rate']:.3g} % from "
+                         + ("no power in the sweep" if pf is None else f"{pf * 1e3:.3g} mW"))
             typer.echo(f"  {a['sun']}, {where}, {a['wavelength_nm']:g} nm: {cell}")
     typer.echo(f"wrote {out}")

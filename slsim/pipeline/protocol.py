@@ -44,16 +44,24 @@ MIN_BLUR_TRAVEL_M = 0.0005
 @dataclass(frozen=True)
 class Metering:
     """What the shutter rule measured: per seen dot of the metering frames,
-    the laser rate and the ambient rate at its brightest pixel [e-/s]."""
+    the laser rate and the ambient rate at every pixel of the box searched
+    for its brightest pixel [e-/s], shape (dots, box pixels), NaN where a
+    box runs off the image. The brightest pixel is found anew at every
+    laser scale: by day a sunlit pebble beside a faint dot can outshine it,
+    and at a higher power no longer does."""
 
     laser_e_per_s: np.ndarray
     ambient_e_per_s: np.ndarray
 
+    def peaks_e_per_s(self, laser_scale: float = 1.0) -> np.ndarray:
+        """Each dot's brightest pixel with the lasers at ``laser_scale`` of their power [e-/s]."""
+        if self.laser_e_per_s.shape[0] == 0:
+            raise ValueError("protocol: no dot was seen in the clear metering frames")
+        return np.nanmax(laser_scale * self.laser_e_per_s + self.ambient_e_per_s, axis=1)
+
     def level_e_per_s(self, laser_scale: float = 1.0) -> float:
         """The median dot peak with the lasers at ``laser_scale`` of their power [e-/s]."""
-        if self.laser_e_per_s.size == 0:
-            raise ValueError("protocol: no dot was seen in the clear metering frames")
-        return float(np.median(laser_scale * self.laser_e_per_s + self.ambient_e_per_s))
+        return float(np.median(self.peaks_e_per_s(laser_scale)))
 
     def shutter_s(self, scene: Scene, laser_scale: float = 1.0) -> float:
         """The protocol's shutter (module doc) [s]."""
@@ -65,8 +73,12 @@ class Metering:
         return p.shutter_scale * (p.target_dn - model.black_offset_dn) / (model.gain_dn_per_e * level)
 
     def to_record(self) -> dict:
-        return {"dots": int(self.laser_e_per_s.size), "median_laser_e_per_s": float(np.median(self.laser_e_per_s)),
-                "median_ambient_e_per_s": float(np.median(self.ambient_e_per_s))}
+        """The dots metered, and the median laser and ambient rates at their brightest pixels."""
+        on = self.laser_e_per_s + self.ambient_e_per_s
+        k = np.nanargmax(np.where(np.isnan(on), -np.inf, on), axis=1)
+        rows = np.arange(on.shape[0])
+        return {"dots": int(on.shape[0]), "median_laser_e_per_s": float(np.median(self.laser_e_per_s[rows, k])),
+                "median_ambient_e_per_s": float(np.median(self.ambient_e_per_s[rows, k]))}
 
 
 def clear_scene(scene: Scene) -> Scene:
@@ -82,34 +94,45 @@ def clear_scene(scene: Scene) -> Scene:
     return Scene.model_validate(data)
 
 
+def dot_boxes(dots: dict, shape: tuple[int, int], crop=None) -> np.ndarray:
+    """Flat pixel indices into an image of ``shape`` (of the ``crop``;
+    None: the whole sensor) of the box within :data:`PEAK_BOX_PX` of each
+    seen dot (``dots``: projector name ->
+    :class:`~slsim.products.truth.DotTruth`), shape (dots, box pixels), -1
+    where the box runs off the image; dots whose box misses it are left out."""
+    x0, y0 = (0, 0) if crop is None else (crop.x0_px, crop.y0_px)
+    h, w = shape
+    d = np.arange(-PEAK_BOX_PX, PEAK_BOX_PX + 1)
+    out = []
+    for truth in dots.values():
+        for (u, v), seen in zip(truth.pixel_uv, truth.visible):
+            if not seen:
+                continue
+            r = int(np.floor(v)) - y0 + d[:, None]
+            c = int(np.floor(u)) - x0 + d[None, :]
+            inside = (r >= 0) & (r < h) & (c >= 0) & (c < w)
+            if inside.any():
+                out.append(np.where(inside, r * w + c, -1).ravel())
+    return np.asarray(out, int).reshape(-1, d.size ** 2)
+
+
+def at_boxes(image: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """``image``'s values at ``boxes`` (:func:`dot_boxes`), NaN off the image."""
+    flat = np.asarray(image, float).ravel()
+    return np.where(boxes >= 0, flat[np.maximum(boxes, 0)], np.nan)
+
+
 def dot_peaks(passes: dict, dots: dict, scene: Scene, crop=None) -> tuple[np.ndarray, np.ndarray]:
-    """(laser, ambient) rates [e-/s] at the brightest pixel within
-    :data:`PEAK_BOX_PX` of each seen dot (``dots``: projector name ->
-    :class:`~slsim.products.truth.DotTruth`), for passes of the ``crop``
-    (None: the whole sensor)."""
+    """(laser, ambient) rates [e-/s] at every pixel of each seen dot's box
+    (:func:`dot_boxes`), for passes of the ``crop`` (None: the whole
+    sensor)."""
     from slsim.camera.exposure import combine_passes
     from slsim.camera.frames import frame_weights
 
     on = combine_passes(passes, frame_weights(scene, passes, lasers=True))
     ambient = combine_passes(passes, frame_weights(scene, passes, lasers=False))
-    laser = on - ambient
-    x0, y0 = (0, 0) if crop is None else (crop.x0_px, crop.y0_px)
-    h, w = on.shape
-    lasers, ambients = [], []
-    for truth in dots.values():
-        for (u, v), seen in zip(truth.pixel_uv, truth.visible):
-            if not seen:
-                continue
-            c, r = int(np.floor(u)) - x0, int(np.floor(v)) - y0
-            r0, r1, c0, c1 = max(r - PEAK_BOX_PX, 0), min(r + PEAK_BOX_PX + 1, h), max(c - PEAK_BOX_PX, 0), \
-                min(c + PEAK_BOX_PX + 1, w)
-            if r0 >= r1 or c0 >= c1:
-                continue
-            box = on[r0:r1, c0:c1]
-            i, j = np.unravel_index(int(np.argmax(box)), box.shape)
-            lasers.append(laser[r0 + i, c0 + j])
-            ambients.append(ambient[r0 + i, c0 + j])
-    return np.asarray(lasers, float), np.asarray(ambients, float)
+    boxes = dot_boxes(dots, on.shape, crop)
+    return at_boxes(on - ambient, boxes), at_boxes(ambient, boxes)
 
 
 _METERINGS: dict = {}

@@ -69,6 +69,8 @@ class RenderedSweepRequest:
     confidence: float = 0.95
     #: Render only the pixels this consumer reads (:mod:`slsim.pipeline.crop`; None: whole frames).
     crop: str | None = None
+    #: The false-alarm rate whose power is reported at each line (None: none).
+    target_false_alarm_rate: float | None = None
 
     def check(self) -> None:
         from slsim.pipeline.sets import check_frames_seed_crop
@@ -76,6 +78,9 @@ class RenderedSweepRequest:
         check_frames_seed_crop(self.frames, self.seed, self.crop)
         if not 0 < self.target_rate < 1:
             raise ValueError(f"--target-rate: must be in (0, 1) (got {self.target_rate})")
+        fa = self.target_false_alarm_rate
+        if fa is not None and not 0 < fa < 1:
+            raise ValueError(f"--target-false-alarm-rate: must be in (0, 1) (got {fa})")
 
 
 def frame_record(detection, truth_px: np.ndarray, hazard: bool, contrasts: np.ndarray) -> dict:
@@ -190,6 +195,13 @@ class RenderedSweep:
         sensor = scene.camera.sensor
         self.pattern = fixed_pattern(self.model, (sensor.height_px, sensor.width_px))
         self.scores = {(lam, p): PointScore() for lam in grid.wavelengths_nm for p in grid.powers_w}
+        #: The protocol's metering per line (None: the frame's one shutter, :meth:`exposure_s`).
+        self.meterings = None
+
+    def use_protocol(self, meterings: dict) -> None:
+        """Shutter every (line, power) by the protocol's rule on ``meterings``
+        (line -> Metering, from :func:`sweep_meterings`)."""
+        self.meterings = meterings
 
     def add(self, records: list[dict]) -> None:
         """Add one frame's records (:meth:`score_frame`), grid order."""
@@ -200,18 +212,10 @@ class RenderedSweep:
         """Render frame ``index`` and score every (wavelength, power) on it:
         one :func:`frame_record` per grid point, wavelength-major."""
         from slsim.pipeline.dataset import frame_seeds
-        from slsim.pipeline.traverse import posed_rig
-        from slsim.render.passes import render_passes
 
-        m = self.maker
-        m.enter(m.segment_of(index))
-        rs = m.rs
-        rover = m.rover(index)
-        rs.set_pose(posed_rig(m.body_pose, rover))
         render_seed, noise_seed = frame_seeds(self.request.seed, index)
-        plane = (rover.position_m, rover.rotation()[:, 2])
-        passes = render_passes(rs, seed=render_seed, ground_plane=plane, only_lit=True)
-        passes.images = {k: self.whole(v) for k, v in passes.images.items()}
+        passes, rover = self.render(index, render_seed)
+        m, rs = self.maker, self.maker.rs
         hazard = m.paper_label(rover)[0].hazard  # the label Fig. 13 is scored on
         truth = np.array([[x, y] for g in self.lit for x, y, v in keypoints(passes.dots[g]) if v == 2]).reshape(-1, 2)
         rows = detector_rows(self.calibration, self.request.detector, rs.height)
@@ -230,13 +234,76 @@ class RenderedSweep:
                 exposure_s = self.exposure_s(ambient.base, self.laser_per_w(passes, self.lambda0, render_seed)
                                              if lam != self.lambda0 else laser_per_w)
             outside = float(max(laser_per_w[:y0].max(initial=0.0), laser_per_w[y1:].max(initial=0.0)))
-            fs = FrameSweep(self.model, self.pattern, self.calibration, self.request.detector, rows,
-                            amb_rows, laser_per_w[y0:y1], exposure_s, (outside, amb_outside),
-                            lambda lam=lam, lp=laser_per_w: (ambient.full(lam), lp), noise_seed)
+
+            def sweep_at(t: float, lam=lam, lp=laser_per_w) -> FrameSweep:
+                return FrameSweep(self.model, self.pattern, self.calibration, self.request.detector, rows,
+                                  amb_rows, lp[y0:y1], t, (outside, amb_outside), lambda: (ambient.full(lam), lp),
+                                  noise_seed)
+
+            if self.meterings is None:  # one shutter for the frame: every power costs only its lit columns
+                found = sweep_at(exposure_s).detect_all(self.grid.powers_w)
+            else:  # the protocol's shutter at each (line, power), the same keyed noise
+                found = [sweep_at(self.protocol_shutter_s(lam, p)).detect_all([p])[0] for p in self.grid.powers_w]
             laser_peaks = laser_per_w.ravel()[peaks]
-            for p, found in zip(self.grid.powers_w, fs.detect_all(self.grid.powers_w)):
-                records.append(frame_record(found, truth, hazard, contrasts(amb_peaks, p * laser_peaks)))
+            for p, verdict in zip(self.grid.powers_w, found):
+                records.append(frame_record(verdict, truth, hazard, contrasts(amb_peaks, p * laser_peaks)))
         return records
+
+    def render(self, index: int, render_seed: int):
+        """Frame ``index``'s passes (whole-sensor images) and rover pose."""
+        from slsim.pipeline.traverse import posed_rig
+        from slsim.render.passes import render_passes
+
+        m = self.maker
+        m.enter(m.segment_of(index))
+        rover = m.rover(index)
+        m.rs.set_pose(posed_rig(m.body_pose, rover))
+        plane = (rover.position_m, rover.rotation()[:, 2])
+        passes = render_passes(m.rs, seed=render_seed, ground_plane=plane, only_lit=True)
+        passes.images = {k: self.whole(v) for k, v in passes.images.items()}
+        return passes, rover
+
+    @property
+    def nominal_power_w(self) -> float:
+        return next(iter(self.lit.values())).power_w
+
+    def protocol_shutter_s(self, lam: float, power_w: float) -> float:
+        """The protocol's shutter at line ``lam`` and ``power_w``: the dots
+        on clear ground at its target (:meth:`Metering.shutter_s`)."""
+        return self.meterings[lam].shutter_s(self.scene, laser_scale=power_w / self.nominal_power_w)
+
+    def metering(self) -> dict:
+        """This (clear) scene's protocol metering at every swept line: its
+        first ``protocol.metering_frames`` poses rendered with the metering
+        seeds of :func:`slsim.pipeline.protocol.meter`; at every pixel
+        around each seen dot, the laser rate at each line's retuned window
+        and the ambient rate refolded to it. line -> :class:`~slsim.pipeline.protocol.Metering`.
+
+        Each dot's box (:func:`~slsim.pipeline.protocol.dot_boxes`) is kept
+        whole, so the brightest pixel is found anew at every line and power."""
+        from slsim.pipeline.protocol import METERING_SEED, Metering, at_boxes, dot_boxes
+
+        lasers = {lam: [] for lam in self.grid.wavelengths_nm}
+        ambients = {lam: [] for lam in self.grid.wavelengths_nm}
+        p0 = self.nominal_power_w
+        for i in range(self.request.frames):
+            render_seed = METERING_SEED * 1000 + i
+            passes, _ = self.render(i, render_seed)
+            rows = detector_rows(self.calibration, self.request.detector, self.maker.rs.height)
+            ambient = FrameAmbient(self.maker.rs, passes.images, _ambient_weights(self.scene, passes.images), rows,
+                                   self.lambda0, self.grid.filter_mode == "track")
+            base = self.laser_per_w(passes, self.lambda0, render_seed)
+            boxes = dot_boxes(passes.dots, base.shape)
+            inside = boxes[boxes >= 0]
+            ambient.locate(inside)
+            for lam in self.grid.wavelengths_nm:
+                laser = base if lam == self.lambda0 else self.laser_per_w(passes, lam, render_seed)
+                lasers[lam].append(p0 * at_boxes(laser, boxes))
+                amb = np.full(boxes.shape, np.nan)
+                amb[boxes >= 0] = ambient.at(lam)[1]
+                ambients[lam].append(amb)
+        return {lam: Metering(np.concatenate(lasers[lam]), np.concatenate(ambients[lam]))
+                for lam in self.grid.wavelengths_nm}
 
     def laser_per_w(self, passes, lam: float, render_seed: int) -> np.ndarray:
         """The enabled projectors' light per watt at ``lam`` [e-/s/W]: the
@@ -276,16 +343,72 @@ class RenderedSweep:
                 for lam in self.grid.wavelengths_nm for p in self.grid.powers_w]
 
     def design_answer(self) -> dict[float, dict]:
-        """The power for the target detection rate at each wavelength."""
+        """The power for the target detection rate at each wavelength, and
+        (with ``target_false_alarm_rate``) the power whose frame-level
+        false-alarm rate first falls to that rate."""
         out = {}
         for lam in self.grid.wavelengths_nm:
             s = [self.scores[(lam, p)] for p in self.grid.powers_w]
             out[lam] = power_for_rate(self.grid.powers_w, [d.matched for d in s], [d.truth for d in s],
                                       self.request.target_rate, self.request.confidence)
+            if self.request.target_false_alarm_rate is not None:
+                rates = [d.row(float("nan"), self.request.confidence)["false_hazard_rate"] for d in s]
+                out[lam]["target_false_alarm_rate"] = self.request.target_false_alarm_rate
+                out[lam]["power_for_false_alarm_rate_w"] = power_for_false_alarm_rate(
+                    self.grid.powers_w, rates, self.request.target_false_alarm_rate)
+            if self.meterings is not None:
+                out[lam]["protocol_shutter_s"] = {f"{p:.6g}": self.protocol_shutter_s(lam, p)
+                                                  for p in self.grid.powers_w}
         return out
 
 
+def power_for_false_alarm_rate(powers_w, rates, target: float) -> float | None:
+    """The power at which the false-alarm rate first falls to ``target``,
+    interpolated in log power between the grid points that bracket it
+    (None when no power reaches it; the lowest power when all do)."""
+    pw = [float(p) for p in powers_w]
+    r = [float(x) for x in rates]
+    if not r or not any(math.isfinite(x) and x <= target for x in r):
+        return None
+    if math.isfinite(r[0]) and r[0] <= target:
+        return pw[0]
+    for k in range(1, len(pw)):
+        if math.isfinite(r[k]) and r[k] <= target:
+            a, b = r[k - 1], r[k]
+            f = (a - target) / (a - b) if math.isfinite(a) and a != b else 1.0
+            return float(math.exp(math.log(pw[k - 1]) + f * (math.log(pw[k]) - math.log(pw[k - 1]))))
+    return None
+
+
 # ---------------------------------------------------------------------- runs
+def protocol_shutters(scene: Scene) -> bool:
+    """Whether a sweep of ``scene`` shutters by its protocol's rule (a
+    ``dots_at_target`` protocol and no fixed shutter in the scene)."""
+    p = scene.protocol
+    return p is not None and p.shutter == "dots_at_target" and scene.camera.detector.exposure_s is None
+
+
+def sweep_meterings(scene: Scene, grid: SweepGrid, request: RenderedSweepRequest) -> dict:
+    """The protocol's metering of ``scene`` at every line of ``grid``: its
+    clear world (:func:`~slsim.pipeline.protocol.clear_scene`) swept over
+    the metering frames (:meth:`RenderedSweep.metering`)."""
+    from slsim.pipeline.protocol import METERING_SEED, clear_scene
+
+    clear = clear_scene(scene)
+    frames = scene.protocol.metering_frames
+    return RenderedSweep(clear, grid, replace(request, frames=frames, seed=METERING_SEED)).metering()
+
+
+def sweep_protocol(scene: Scene, request: RenderedSweepRequest) -> RenderedSweepRequest:
+    """``request`` with the protocol's fixed binary threshold, where the
+    scene's protocol fixes one (an ``f1_best`` protocol keeps the
+    detector's threshold: the sweep runs no Fig. 11 sweep per grid point)."""
+    from slsim.pipeline.protocol import protocol_threshold
+
+    t = protocol_threshold(scene)
+    return request if t is None else replace(request, detector=replace(request.detector, threshold_dn=t))
+
+
 def sweep_tasks(scene: Scene, grid: SweepGrid, suns: tuple[str, ...]) -> list[tuple[str, Scene]]:
     """(Sun model, scene) per rendered task: each Sun model at each swept
     elevation (a new Mitsuba scene each: a SPECTRL2 Sun's colour, and the
@@ -337,8 +460,11 @@ def run_rendered_sweep(scene: Scene, grid: SweepGrid, request: RenderedSweepRequ
     total, done = len(tasks) * request.frames, 0
     rows, answers = [], []
     threshold = scene.hazard.contrast_threshold if scene.hazard is not None else float("nan")
+    request = sweep_protocol(scene, request)
     for t, (model, variant) in enumerate(tasks):
         sweep = RenderedSweep(variant, flat, request)
+        if protocol_shutters(variant):
+            sweep.use_protocol(sweep_meterings(variant, flat, request))
         sun = variant.environment.sun
         elevation = sun.elevation_deg if sun is not None else float("nan")
         for i in range(request.frames):
