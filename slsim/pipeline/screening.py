@@ -12,8 +12,13 @@ F1 per condition -- are analysed by SALib's Morris method: mu* (the mean
 absolute elementary effect, in the cell's units per unit of the prior's
 range) ranks influence, sigma flags interactions or non-linearity.
 
-The sets live under ``OUT/points/<k>/<condition>`` and are finished sets,
-so an interrupted screening run again resumes where it stopped.
+The sets live under ``OUT/points/<k>/<condition>`` and are finished sets
+with their passes, so an interrupted screening run again resumes where it
+stopped. A Morris step in the laser power alone renders nothing: the last
+rendered set of the condition is re-exposed at the new power under the
+protocol (:func:`slsim.pipeline.field_fit.score_at_power`): what a render
+at that power gives, but for the motion blur, which keeps the length of
+the rendered set's shutter (a night protocol's shutter follows the power).
 """
 
 from __future__ import annotations
@@ -127,23 +132,44 @@ def fig13_evaluator(scenes: dict[str, Scene], frames: int, out: Path, seed: int 
     from slsim.scoring.harness import builtin_detector, score_set
     from slsim.scoring.sweeps import sweep_set
 
+    from slsim.pipeline.field_fit import score_at_power
+
+    rendered: dict[str, tuple[dict[str, float], Path]] = {}  # condition -> (its values, its set) last rendered
+
     def evaluate(k: int, values: dict[str, float]) -> dict[str, float]:
         figures = {}
         for name, scene in scenes.items():
             own = {n: v for n, v in values.items() if any(u.name == n for u in scene.unknowns)}
-            varied = with_values(scene, own)
-            request = DatasetRequest(frames=frames, seed=seed, reference_frames=True, crop=crop)
-            varied, request = apply_protocol(varied, request)
-            folder = Path(out) / "points" / f"{k:04d}" / name
-            run_dataset(varied, folder, request)
-            fixed = protocol_threshold(varied)
-            params = DetectorParams()
-            t = fixed if fixed is not None else sweep_set(folder, params).best_threshold_dn()
-            c = score_set(folder, builtin_detector(replace(params, threshold_dn=t))).confusion()
+            last = rendered.get(name)
+            if last is not None and relinear(last[0], own):  # a step in the laser power: no render
+                c = score_at_power(last[1], own[LINEAR], Path(out) / "reexposed", condition=name).confusion
+            else:
+                varied = with_values(scene, own)
+                request = DatasetRequest(frames=frames, seed=seed, reference_frames=True, exr=True, crop=crop)
+                varied, request = apply_protocol(varied, request)
+                folder = Path(out) / "points" / f"{k:04d}" / name
+                run_dataset(varied, folder, request)
+                rendered[name] = (own, folder)
+                fixed = protocol_threshold(varied)
+                params = DetectorParams()
+                t = fixed if fixed is not None else sweep_set(folder, params).best_threshold_dn()
+                c = score_set(folder, builtin_detector(replace(params, threshold_dn=t))).confusion()
             figures.update({f"{name}.{cell}": getattr(c, cell) for cell in CELLS})
         return figures
 
     return evaluate
+
+
+#: The unknown a screening step re-exposes instead of rendering.
+LINEAR = "laser_power"
+
+
+def relinear(rendered: dict[str, float], values: dict[str, float]) -> bool:
+    """Whether ``values`` differ from a rendered point's only in the laser
+    power (which re-exposure sets exactly: :mod:`slsim.pipeline.reexpose`)."""
+    if LINEAR not in values or rendered.keys() != values.keys():
+        return False
+    return all(rendered[n] == v for n, v in values.items() if n != LINEAR)
 
 
 def plot_screening(s: Screening, path: Path) -> Path:
