@@ -1,0 +1,93 @@
+"""The joint grid fit (slsim.pipeline.joint_fit): a field drawn from a
+known response surface is fitted back over (rendered unknown, power), and
+each profile is the table's maximum over the other unknowns."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from slsim.pipeline import joint_fit
+from slsim.scoring.confusion import Confusion
+
+
+def test_a_profile_is_the_maximum_over_the_other_unknowns():
+    """A 3 x 4 table typed out: the spread's profile takes each row's
+    maximum, the power's each column's."""
+    table = np.array([[-9.0, -5.0, -7.0, -8.0],
+                      [-6.0, -2.0, -1.0, -4.0],
+                      [-3.0, -2.5, -6.0, -9.0]])
+    points = [(0.1,), (0.2,), (0.3,)]
+    spread = joint_fit.profile([0.1, 0.2, 0.3], lambda c: points[c[0]][0], table)
+    assert spread.log_likelihood == (-5.0, -1.0, -2.5) and spread.best == 0.2
+    powers = [0.05, 0.1, 0.2, 0.4]
+    power = joint_fit.profile(powers, lambda c: powers[c[1]], table)
+    assert power.log_likelihood == (-3.0, -2.0, -1.0, -4.0) and power.best == 0.2
+    # chi-square 1 dof at 95 %: the interval ends where log L falls 1.92 below its top
+    # (below: 0.1 + (1.92073 - 1) / (2 - 1) x (0.05 - 0.1); above: 0.2 + 1.92073 / 3 x (0.4 - 0.2))
+    assert power.low == pytest.approx(0.053963, rel=1e-4)
+    assert power.high == pytest.approx(0.328049, rel=1e-4)
+
+
+def test_the_grid_is_every_combination_with_the_first_unknown_slowest():
+    grid = joint_fit.grid_points({"a": [2.0, 1.0], "b": [0.0, 3.0, 6.0]})
+    assert grid == [(1.0, 0.0), (1.0, 3.0), (1.0, 6.0), (2.0, 0.0), (2.0, 3.0), (2.0, 6.0)]
+
+
+def _rates(spread, power_w):
+    """A response surface: false alarms fall with power and rise with the
+    gravel's spread; obstacle accuracy rises with power."""
+    fa = 1.0 / (1.0 + math.exp(6.0 * (math.log(power_w / 0.1) - 4.0 * (spread - 0.2))))
+    acc = 0.85 + 0.14 * power_w / (power_w + 0.05)
+    return acc, fa
+
+
+def test_the_fit_recovers_the_values_a_field_was_drawn_at(monkeypatch, tmp_path):
+    """Two conditions, each with n frames per rendered point; the field's
+    counts are binomial draws at (spread 0.2, 0.1 W). The fit's maximum is
+    there, and both intervals hold it; a second field at (0.3, 0.2 W) moves
+    the maximum there (the fit reads the field, not a constant)."""
+    from slsim.pipeline import field_fit
+
+    n_sim = 4000
+
+    def fake_set(scene, values, frames, folder, seed, crop):
+        return Path(f"{values['gravel_albedo_spread']}")
+
+    def fake_score(folder, power_w, work_dir, seed=None, params=None, condition=None):
+        acc, fa = _rates(float(str(folder)), power_w)
+        obstacles = n_sim // 3
+        clear = n_sim - obstacles
+        tp, fp = round(acc * obstacles), round(fa * clear)
+        c = Confusion(tp=tp, tn=clear - fp, fp=fp, fn=obstacles - tp)
+        return field_fit.PowerPoint(condition, power_w, None, 40.0, c)
+
+    monkeypatch.setattr(joint_fit, "condition_set", fake_set)
+    monkeypatch.setattr(field_fit, "score_at_power", fake_score)
+
+    class _Scene:
+        unknowns = [type("U", (), {"name": "gravel_albedo_spread"})()]
+
+    rng = np.random.default_rng(7)
+    powers = np.geomspace(0.025, 0.4, 9)
+    for truth in ((0.2, 0.1), (0.3, 0.2)):
+        field = {}
+        for name, (obstacles, clear) in {"night": (430, 1100), "day": (150, 480)}.items():
+            acc, fa = _rates(*truth)
+            tp, fp = rng.binomial(obstacles, acc), rng.binomial(clear, fa)
+            field[name] = Confusion(tp=int(tp), tn=int(clear - fp), fp=int(fp), fn=int(obstacles - tp))
+        fit = joint_fit.fit_unknowns({"night": _Scene(), "day": _Scene()}, field,
+                                     {"gravel_albedo_spread": [0.1, 0.2, 0.3, 0.4]}, powers, 10, tmp_path)
+        best = fit.best()
+        assert best["gravel_albedo_spread"] == truth[0]
+        assert best["laser_power"] == pytest.approx(truth[1], rel=0.2)
+        power = fit.profiles["laser_power"]
+        assert power.low is not None and power.low <= truth[1] <= (power.high or math.inf)
+        assert fit.log_likelihood.shape == (4, 9)
+        assert len(fit.scored) == 4 * 9 * 2
+
+
+def test_the_power_is_not_a_rendered_unknown(tmp_path):
+    with pytest.raises(ValueError, match="re-exposure"):
+        joint_fit.fit_unknowns({}, {}, {"laser_power": [0.1, 0.2]}, [0.1, 0.2, 0.3], 10, tmp_path)
