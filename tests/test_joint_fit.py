@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from support import ROOT
 
 from slsim.pipeline import joint_fit
 from slsim.scoring.confusion import Confusion
@@ -91,3 +92,29 @@ def test_the_fit_recovers_the_values_a_field_was_drawn_at(monkeypatch, tmp_path)
 def test_the_power_is_not_a_rendered_unknown(tmp_path):
     with pytest.raises(ValueError, match="re-exposure"):
         joint_fit.fit_unknowns({}, {}, {"laser_power": [0.1, 0.2]}, [0.1, 0.2, 0.3], 10, tmp_path)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--vary", "lens_blur"], "NAME=A:B:N"),
+    (["--vary", "lens_blur=1"], "at least two values"),
+    (["--vary", "lens_blur=0:9:3"], "leaves the prior [0, 6]"),
+    (["--vary", "beam_colour=1,2"], "no scene has this unknown"),
+    (["--laser-power-w", "0.1:0.2:2"], "at least three powers"),
+])
+def test_slsim_fit_refuses_a_bad_grid_with_one_line(tmp_path, args, message):
+    from typer.testing import CliRunner
+
+    from slsim.cli import app
+
+    result = CliRunner().invoke(app, ["fit", str(ROOT / "scenes" / "bumper_day_1p2m.yaml"), *args, "-o", str(tmp_path / "o")])
+    assert result.exit_code == 2 and message in result.output, result.output
+    assert "Traceback" not in result.output and not (tmp_path / "o").exists()
+
+
+def test_slsim_fit_refuses_the_held_out_condition(tmp_path):
+    from typer.testing import CliRunner
+
+    from slsim.cli import app
+
+    result = CliRunner().invoke(app, ["fit", str(ROOT / "scenes" / "bumper_day_0p7m.yaml"), "-o", str(tmp_path / "o")])
+    assert result.exit_code == 2 and "held out for the blind prediction" in result.output

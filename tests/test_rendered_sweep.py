@@ -325,6 +325,11 @@ def test_cli_rendered_sweep_writes_scores_and_resumes_from_its_frames(tmp_path, 
     assert {"measured_contrast_median", "false_alarms_per_frame", "detection_rate_low"} <= set(rows[0])
     assert (tmp_path / "out" / "rendered.png").stat().st_size > 10_000
     assert "rendered (1 frames each)" in r.stdout
+    report = json.loads((tmp_path / "out" / "sweep.json").read_text())["rendered"]
+    assert report["shutter"].startswith("protocol")  # the bumper day scene's protocol, at every grid point
+    assert report["target_false_alarm_rate"] == pytest.approx(20 / 482)  # seed 000 Fig. 13, day 1.2 m
+    for answer in report["power_for_target_rate"]:
+        assert "power_for_false_alarm_rate_w" in answer and len(answer["protocol_shutter_s"]) == 2
     # resume: a checkpoint of this sweep is used as it is
     frames = tmp_path / "out" / "frames"
     record = json.loads((frames / "task00_frame0000.json").read_text())

@@ -21,6 +21,13 @@ only an exposure and a detection:
   (:mod:`slsim.camera.noise`), so wherever the laser adds no light every
   power sees the very same noise, and the curves are smooth with few
   frames.
+* **Under the scene's protocol** ([SEED000] Sec V, :mod:`slsim.pipeline.protocol`)
+  each (line, power) gets the shutter that puts the clear-ground dots at
+  the protocol's target: the clear world is swept once over the metering
+  frames (:meth:`RenderedSweep.metering`), and each grid point exposes the
+  detector's rows at its own shutter with the same keyed noise. A fixed
+  protocol threshold replaces the detector's; the power at which the
+  false-alarm rate falls to ``target_false_alarm_rate`` is reported.
 * **Only the detector's rows are exposed** (:mod:`slsim.pipeline.sweep_frames`),
   and for each power only the columns the laser lights in them: the same
   numbers as exposing the whole frame.
@@ -230,7 +237,7 @@ class RenderedSweep:
                 ambient.locate(dot_peaks(laser_per_w, truth))
             peaks = ambient.peaks
             amb_rows, amb_peaks, amb_outside = ambient.at(lam)
-            if exposure_s is None:
+            if exposure_s is None and self.meterings is None:
                 exposure_s = self.exposure_s(ambient.base, self.laser_per_w(passes, self.lambda0, render_seed)
                                              if lam != self.lambda0 else laser_per_w)
             outside = float(max(laser_per_w[:y0].max(initial=0.0), laser_per_w[y1:].max(initial=0.0)))
