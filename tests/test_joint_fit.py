@@ -106,7 +106,8 @@ def test_slsim_fit_refuses_a_bad_grid_with_one_line(tmp_path, args, message):
 
     from slsim.cli import app
 
-    result = CliRunner().invoke(app, ["fit", str(ROOT / "scenes" / "bumper_day_1p2m.yaml"), *args, "-o", str(tmp_path / "o")])
+    scene = str(ROOT / "scenes" / "bumper_day_1p2m.yaml")
+    result = CliRunner().invoke(app, ["fit", scene, *args, "-o", str(tmp_path / "o")])
     assert result.exit_code == 2 and message in result.output, result.output
     assert "Traceback" not in result.output and not (tmp_path / "o").exists()
 
@@ -116,5 +117,6 @@ def test_slsim_fit_refuses_the_held_out_condition(tmp_path):
 
     from slsim.cli import app
 
-    result = CliRunner().invoke(app, ["fit", str(ROOT / "scenes" / "bumper_day_0p7m.yaml"), "-o", str(tmp_path / "o")])
+    scene = str(ROOT / "scenes" / "bumper_day_0p7m.yaml")
+    result = CliRunner().invoke(app, ["fit", scene, "-o", str(tmp_path / "o")])
     assert result.exit_code == 2 and "held out for the blind prediction" in result.output
