@@ -128,8 +128,8 @@ unknowns:
   - name: beam_divergence
     fields: [projectors.laser.divergence_mrad]
     unit: mrad
-    prior: [0.2, 2.0]
-    source: full-angle divergence of collimated laser-diode modules, typically 0.3-1.5 mrad (datasheets)
+    prior: [0.1, 1.0]
+    source: half-angle, the model's convention; collimated laser-diode modules' datasheets give 0.3-1.5 mrad full angle (0.15-0.75 mrad half), widened to 0.1-1
   - name: beam_nonuniformity
     fields: [projectors.laser.beam_nonuniformity]
     prior: [0.0, 0.3]

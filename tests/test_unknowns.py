@@ -68,3 +68,32 @@ def test_slsim_unknowns_prints_and_writes_json():
     assert {r["name"] for r in rows} >= REQUIRED
     shutter = next(r for r in rows if r["name"] == "night_shutter_scale")
     assert shutter["fields"] == ["protocol.shutter_scale"] and shutter["value"] == 3
+
+
+#: The values every unknown had before the fit, typed out (scenes/assumed).
+ASSUMED = {"laser_power": 0.05, "lens_blur": 0.0, "gravel_albedo_spread": 0.3}
+
+
+@pytest.mark.parametrize("name", ["bumper_night_1p2m", "bumper_day_1p2m", "bumper_day_0p7m"])
+def test_the_assumed_set_stays_loadable_and_differs_only_in_what_was_fitted(name):
+    """scenes/assumed/<condition>.yaml is the shipped condition with the
+    fitted unknowns back at their assumed values and status: every other
+    field is the shipped scene's (the 0.7 m day scene also goes back to
+    its F1-best threshold, which the fit fixed)."""
+    from slsim.config import load_scene
+    from support import ROOT
+
+    shipped = load(name)
+    assumed = load_scene(ROOT / "scenes" / "assumed" / f"{name}.yaml")
+    rows = {u["name"]: u for u in provenance(assumed)}
+    for unknown, value in ASSUMED.items():
+        assert rows[unknown]["value"] == value and rows[unknown]["status"] == "assumed"
+        assert rows[unknown]["fitted_to"] == [] and rows[unknown]["interval"] is None
+    back = with_values(assumed, {u: unknown_value(shipped, u) for u in ASSUMED}).model_dump()
+    mine = shipped.model_dump()
+    for d in (back, mine):
+        d.pop("description")
+        d["unknowns"] = [u["name"] for u in d["unknowns"]]
+        d["protocol"].pop("threshold_dn")
+    assert back == mine
+    assert assumed.protocol.threshold_dn == "f1_best"

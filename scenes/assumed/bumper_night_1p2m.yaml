@@ -1,0 +1,15 @@
+# bumper_night_1p2m with every unknown at its assumed value, as before the fit to
+# seed 000 Fig. 13 (README, "Field validation"): run it beside the fitted
+# scene with `slsim fig13 --scenes scenes/assumed`.
+extends: ../bumper_night_1p2m.yaml
+description: bumper_night_1p2m, every unknown at its assumed value (before the fit to seed 000 Fig. 13).
+projectors:
+  - {name: laser, power_w: 0.05}
+camera:
+  psf: {aberration_sigma_um: 0.0}
+world:
+  terrain_mesh: {gravel: {albedo_log_sigma: 0.3}}
+unknowns:
+  - {name: laser_power, status: assumed, fitted_to: [], interval: null}
+  - {name: lens_blur, status: assumed, fitted_to: [], interval: null}
+  - {name: gravel_albedo_spread, status: assumed, fitted_to: [], interval: null}
