@@ -26,6 +26,8 @@ camera:
     f_number: 5.6
     transmission: lens_multicoated
   filter: filter_bumper_660nm
+  # Lens blur (Gaussian sigma): inferred with the laser power (unknowns below).
+  psf: {aberration_sigma_um: 3.0}
   # Laser speckle on the dots (seed 000 Sec VI: "dots speckling", its main
   # night false-positive source). The contrast is an unknown (below).
   speckle:
@@ -40,9 +42,10 @@ projectors:
   - name: laser
     wavelength_nm: 660
     line_width_nm: 1.0
-    # Seed 000 gives no laser power; 50 mW with a 70 % diffractive dot
-    # generator is typical of commercial 660 nm 11-dot modules (assumption).
-    power_w: 0.050
+    # Seed 000 gives no laser power: inferred from its Fig. 13 counts (night
+    # and day 1.2 m, jointly with the gravel spread and the lens blur; the
+    # unknowns below). The assumed 50 mW is in scenes/assumed/.
+    power_w: 0.1003
     grating_efficiency: 0.7
     optics_efficiency: 0.9
     beams:
@@ -86,7 +89,7 @@ world:
     # > 0 brings them back, e.g. 0.4 per m^2 of 0.15-0.8 m).
     craters: {density_per_m2: 0, min_diameter_m: 0.15, max_diameter_m: 0.8, sfd_exponent: 2.0}
     # Roverscape pea gravel: ~9 mm pebbles, each its own shade.
-    gravel: {pebbles_per_m2: 5000, diameter_m: 0.009, height_m: 0.003, albedo_log_sigma: 0.3}
+    gravel: {pebbles_per_m2: 5000, diameter_m: 0.009, height_m: 0.003, albedo_log_sigma: 0.1}
   rocks:
     - {rock_class: large_angular, position_m: [0.25, 0.75], size_m: 0.30, albedo: 0.18, yaw_deg: 20}
     - {rock_class: ejecta_block, position_m: [-0.55, 1.1], size_m: 0.25, albedo: rock_bright_33pct, yaw_deg: 65}
@@ -112,7 +115,10 @@ render:
   window_px: 12
 
 # Inputs seed 000 does not give (README, "Field validation"): each value
-# above is an assumption inside its prior; `slsim unknowns SCENE` lists them.
+# above is an assumption inside its prior, or (status: inferred) fitted to
+# seed 000 Fig. 13's night and day 1.2 m counts (`slsim fit`, 300 frames
+# per condition and point, seed 0; the interval is the profile's 95 %, the
+# grid's ends where it runs off). `slsim unknowns SCENE` lists them.
 unknowns:
   - name: laser_power
     fields: [projectors.laser.power_w]
@@ -120,6 +126,9 @@ unknowns:
     prior: [0.01, 0.2]
     log_scale: true
     source: seed 000 gives no power; 650-660 nm diffractive dot-line modules are sold from 5 to 200 mW (IEC 60825-1 classes 3R to 3B)
+    status: inferred
+    fitted_to: [bumper_night_1p2m, bumper_day_1p2m]
+    interval: [0.0766, 0.1253]
   - name: beam_waist
     fields: [projectors.laser.waist_radius_x_mm, projectors.laser.waist_radius_y_mm]
     unit: mm
@@ -139,10 +148,16 @@ unknowns:
     unit: um
     prior: [0.0, 6.0]
     source: a 3.5 mm F/5.6 machine-vision lens blurs by up to about one 4.65 um pixel (Gaussian sigma) from aberrations and defocus over a 0.7-1.2 m working range (typical MTF data)
+    status: inferred
+    fitted_to: [bumper_night_1p2m, bumper_day_1p2m]
+    interval: [0.0, 3.0]
   - name: gravel_albedo_spread
     fields: [world.terrain_mesh.gravel.albedo_log_sigma]
     prior: [0.1, 0.5]
     source: seed 000 gives the Roverscape's 8 % mean albedo only; mixed-lithology pea gravel varies pebble to pebble by a factor of 1.1-1.6 (log sigma)
+    status: inferred
+    fitted_to: [bumper_night_1p2m, bumper_day_1p2m]
+    interval: [0.1, 0.1956]
   - name: pebble_size
     fields: [world.terrain_mesh.gravel.diameter_m]
     unit: m

@@ -87,6 +87,11 @@ def test_the_fit_recovers_the_values_a_field_was_drawn_at(monkeypatch, tmp_path)
         assert power.low is not None and power.low <= truth[1] <= (power.high or math.inf)
         assert fit.log_likelihood.shape == (4, 9)
         assert len(fit.scored) == 4 * 9 * 2
+    # powers past the prior are scored, not fitted: the best stays inside it
+    bounded = joint_fit.from_scored(list(fit.scored), field, {"gravel_albedo_spread": [0.1, 0.2, 0.3, 0.4]}, powers,
+                                    (0.025, 0.12))
+    assert bounded.best()["laser_power"] <= 0.12 and max(bounded.profiles["laser_power"].values) <= 0.12
+    assert bounded.log_likelihood.shape == (4, 9)
 
 
 def test_the_power_is_not_a_rendered_unknown(tmp_path):

@@ -26,7 +26,14 @@ def test_each_fig13_condition_lists_its_unknowns_inside_their_priors(name, extra
     for u in rows.values():
         lo, hi = u["prior"]
         assert lo <= u["value"] <= hi, u
-        assert len(u["source"]) > 30 and u["status"] == "assumed"
+        assert len(u["source"]) > 30
+        if u["status"] == "inferred":  # from the two 1.2 m conditions, never the held-out 0.7 m one
+            assert u["fitted_to"] == ["bumper_night_1p2m", "bumper_day_1p2m"]
+            assert u["interval"][0] <= u["value"] <= u["interval"][1]
+        else:
+            assert u["status"] == "assumed" and u["interval"] is None
+    assert {n for n, u in rows.items() if u["status"] == "inferred"} == {"laser_power", "lens_blur",
+                                                                          "gravel_albedo_spread"}
 
 
 def test_an_unknown_sets_every_field_it_names_and_the_scene_is_checked_again():
@@ -34,7 +41,7 @@ def test_an_unknown_sets_every_field_it_names_and_the_scene_is_checked_again():
     wide = with_values(scene, {"beam_waist": 2.5, "laser_power": 0.12})
     laser = wide.projectors[0]
     assert (laser.waist_radius_x_mm, laser.waist_radius_y_mm, laser.power_w) == (2.5, 2.5, 0.12)
-    assert unknown_value(wide, "beam_waist") == 2.5 and scene.projectors[0].power_w == 0.05
+    assert unknown_value(wide, "beam_waist") == 2.5 and scene.projectors[0].power_w == 0.1003
     with pytest.raises(ValueError, match="power_w"):
         with_values(scene, {"laser_power": -1.0})  # the model refuses it, naming the field
     with pytest.raises(UnknownError, match="no unknown 'laser_watts'"):

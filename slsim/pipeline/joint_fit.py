@@ -9,9 +9,12 @@ under its protocol with its passes kept, in ``OUT/sets/<k>/<condition>``
 and costs no render: each set is re-exposed at every power of its grid
 (:func:`slsim.pipeline.field_fit.score_at_power`, the protocol's shutter
 and F1-best T at that power). The binomial log-likelihood of the field's
-TP/FN and FP/TN, summed over the conditions, fills a table over
-(rendered point, power); each unknown's profile (the table maximised over
-the others) gives its best value and chi-square 1-dof interval.
+TP/FN and FP/TN (given the simulated counts: the posterior predictive law
+of :mod:`slsim.scoring.likelihood`), summed over the conditions, fills a
+table over (rendered point, power); each unknown's profile (the table
+maximised over the others) gives its best value and chi-square 1-dof
+interval. The fit ranges over the powers inside the laser power's prior;
+grid powers beyond it are scored and shown, not fitted.
 
 Every condition's set at a point shares its render seed, so a step along a
 rendered unknown changes that unknown and nothing else (common random
@@ -21,6 +24,7 @@ numbers): the table is smooth where the physics is.
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -45,14 +49,19 @@ class JointFit:
     log_likelihood: np.ndarray              # (len(points), len(powers_w))
     profiles: dict[str, ProfileFit]
     scored: tuple[dict, ...]
+    #: The powers the fit ranges over (those inside the prior).
+    fitted_powers_w: tuple[float, ...] = ()
 
     def best(self) -> dict[str, float]:
-        """The values at the table's maximum."""
-        k, j = np.unravel_index(int(np.nanargmax(self.log_likelihood)), self.log_likelihood.shape)
-        return {**dict(zip(self.rendered, self.points[k])), POWER: self.powers_w[j]}
+        """The values at the maximum over the fitted powers."""
+        cols = [self.powers_w.index(p) for p in self.fitted_powers_w] or list(range(len(self.powers_w)))
+        sub = self.log_likelihood[:, cols]
+        k, j = np.unravel_index(int(np.nanargmax(sub)), sub.shape)
+        return {**dict(zip(self.rendered, self.points[k])), POWER: self.powers_w[cols[j]]}
 
     def to_dict(self) -> dict:
         return {"rendered": {n: list(v) for n, v in self.rendered.items()}, "laser_power_w": list(self.powers_w),
+                "fitted_laser_power_w": list(self.fitted_powers_w),
                 "best": self.best(), "profiles": {n: p.to_dict() for n, p in self.profiles.items()},
                 "log_likelihood": self.log_likelihood.tolist(), "points": list(self.scored)}
 
@@ -105,28 +114,53 @@ def fit_unknowns(scenes: dict[str, Scene], field: dict[str, Confusion], rendered
             raise ValueError(f"no condition has the unknown {name!r}")
     points = grid_points(rendered)
     powers = sorted(float(p) for p in powers_w)
-    table = np.zeros((len(points), len(powers)))
     scored, total = [], len(points) * len(powers) * len(field)
     work = Path(out) / "reexposed"
     for k, point in enumerate(points):
         values = dict(zip(rendered, point))
         sets = {name: condition_set(scenes[name], values, frames, Path(out) / "sets" / f"{k:04d}" / name,
                                     seed, crop) for name in field}
-        for j, p in enumerate(powers):
-            for name, counts in field.items():
+        for p in powers:
+            for name in field:
                 s = score_at_power(sets[name], p, work, condition=name)
-                table[k, j] += simulated_log_likelihood(counts, s.confusion)
                 scored.append({"point": k, **values, **s.to_dict()})
                 if progress:
                     progress(len(scored), total)
     if work.is_dir() and not any(work.iterdir()):
         work.rmdir()
+    return from_scored(scored, field, rendered, powers, power_prior(scenes))
+
+
+def power_prior(scenes: dict[str, Scene]) -> tuple[float, float] | None:
+    """The laser power's prior as the scenes give it (None: no scene has it)."""
+    return next((tuple(u.prior) for s in scenes.values() for u in s.unknowns if u.name == POWER), None)
+
+
+def from_scored(scored: list[dict], field: dict[str, Confusion], rendered: dict[str, list[float]], powers_w,
+                prior_w: tuple[float, float] | None = None) -> JointFit:
+    """The fit from its scored cells (``fit.json``'s ``points``: point k,
+    power, condition and counts): log L over (point, power), and each
+    unknown's profile over the powers inside ``prior_w`` (a grid may run
+    past the prior to show the trend; what lies beyond is scored, not
+    fitted)."""
+    points = grid_points(rendered)
+    powers = sorted(float(p) for p in powers_w)
+    table = np.zeros((len(points), len(powers)))
+    for cell in scored:
+        j = powers.index(float(cell["power_w"]))
+        c = Confusion(cell["tp"], cell["tn"], cell["fp"], cell["fn"])
+        table[cell["point"], j] += simulated_log_likelihood(field[cell["condition"]], c)
+    lo, hi = (0.0, math.inf) if prior_w is None else (prior_w[0] * (1 - 1e-9), prior_w[1] * (1 + 1e-9))
+    inside = [j for j, p in enumerate(powers) if lo <= p <= hi]  # (a grid's float rounding at the prior's ends)
+    if len(inside) < 2:
+        raise ValueError(f"{POWER}: fewer than two grid powers inside the prior {prior_w}")
+    fitted = table[:, inside]
     names = list(rendered)
-    profiles = {n: profile(sorted(float(v) for v in rendered[n]), lambda c, i=i: points[c[0]][i], table)
+    profiles = {n: profile(sorted(float(v) for v in rendered[n]), lambda c, i=i: points[c[0]][i], fitted)
                 for i, n in enumerate(names)}
-    profiles[POWER] = profile(powers, lambda c: powers[c[1]], table)
+    profiles[POWER] = profile([powers[j] for j in inside], lambda c: powers[inside[c[1]]], fitted)
     return JointFit({n: tuple(sorted(float(v) for v in rendered[n])) for n in names}, tuple(powers),
-                    tuple(points), table, profiles, tuple(scored))
+                    tuple(points), table, profiles, tuple(scored), tuple(powers[j] for j in inside))
 
 
 def plot_joint_fit(fit: JointFit, path: Path) -> Path:

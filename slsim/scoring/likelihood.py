@@ -7,12 +7,22 @@ rate). Given those rates, its counts are binomial:
 
     log L = log Binom(TP | TP + FN, a) + log Binom(FP | FP + TN, f),
 
-summed over the conditions fitted jointly. A simulation gives a and f as
-counts of its own frames, k of n; they are taken as (k + 1/2) / (n + 1)
-(Jeffreys), so a simulated rate of 0 or 1 does not make the paper's
-counts impossible. A value's interval is where the profile
-2 (log L_max - log L) stays below the chi-square quantile of one degree
-of freedom (3.84 at 95 %), read off a grid by linear interpolation.
+summed over the conditions fitted jointly. A simulation does not give a
+and f, only counts of its own frames, k of n: a few hundred frames leave
+a false-alarm rate of a few per cent uncertain by half its value. So the
+simulated rate is not plugged in; the paper's count is scored by its
+posterior predictive law, the binomial averaged over the rate's posterior
+Beta(k + 1/2, n - k + 1/2) (Jeffreys' prior): the beta-binomial
+
+    P(K | N; k, n) = C(N, K) B(K + k + 1/2, N - K + n - k + 1/2) / B(k + 1/2, n - k + 1/2).
+
+It never makes the paper's counts impossible (a simulation with no false
+alarm still allows some), and as n grows it becomes the binomial at
+k / n. A value's interval is where the profile 2 (log L_max - log L)
+stays below the chi-square quantile of one degree of freedom (3.84 at
+95 %), read off a grid by linear interpolation; where the profile has
+more than one peak the interval is the hull of every stretch under the
+cut, so a second mode is never left out.
 """
 
 from __future__ import annotations
@@ -36,10 +46,17 @@ def log_likelihood(field: Confusion, obstacle_accuracy: float, false_alarm_rate:
                  + stats.binom.logpmf(field.fp, field.fp + field.tn, false_alarm_rate))
 
 
+def predictive_log_pmf(k_field: int, n_field: int, k_sim: int, n_sim: int) -> float:
+    """log P(k_field of n_field) under the posterior predictive law of a
+    simulated k_sim of n_sim (module doc: the beta-binomial, scipy's)."""
+    return float(stats.betabinom.logpmf(k_field, n_field, k_sim + 0.5, n_sim - k_sim + 0.5))
+
+
 def simulated_log_likelihood(field: Confusion, simulated: Confusion) -> float:
-    """log L of ``field``'s counts at the rates of a simulated condition."""
-    return log_likelihood(field, smoothed_rate(simulated.tp, simulated.tp + simulated.fn),
-                          smoothed_rate(simulated.fp, simulated.fp + simulated.tn))
+    """log L of ``field``'s counts given a simulated condition's counts
+    (module doc): obstacle accuracy and false alarms, each beta-binomial."""
+    return (predictive_log_pmf(field.tp, field.tp + field.fn, simulated.tp, simulated.tp + simulated.fn)
+            + predictive_log_pmf(field.fp, field.fp + field.tn, simulated.fp, simulated.fp + simulated.tn))
 
 
 @dataclass(frozen=True)
@@ -69,8 +86,8 @@ def profile_fit(values, log_likelihood, level: float = 0.95) -> ProfileFit:
     cut = float(stats.chi2.ppf(level, 1)) / 2.0
     drop = ll[k] - ll  # >= 0
 
-    def crossing(indices) -> float | None:
-        prev = k
+    def crossing(start: int, indices) -> float | None:
+        prev = start
         for i in indices:
             if drop[i] > cut:
                 t = (cut - drop[prev]) / (drop[i] - drop[prev])
@@ -78,8 +95,10 @@ def profile_fit(values, log_likelihood, level: float = 0.95) -> ProfileFit:
             prev = i
         return None
 
-    return ProfileFit(tuple(x.tolist()), tuple(ll.tolist()), float(x[k]), crossing(range(k - 1, -1, -1)),
-                      crossing(range(k + 1, x.size)), level)
+    under = np.flatnonzero(drop <= cut)
+    first, last = int(under[0]), int(under[-1])  # the hull of every stretch under the cut
+    return ProfileFit(tuple(x.tolist()), tuple(ll.tolist()), float(x[k]), crossing(first, range(first - 1, -1, -1)),
+                      crossing(last, range(last + 1, x.size)), level)
 
 
 def interval_text(fit: ProfileFit, unit: str = "") -> str:
