@@ -669,7 +669,8 @@ class Obstacles(Strict):
 
     #: The share of the path (of frames, on a steady drive) whose beams land
     #: on an obstacle. A hand drive (``traverse.drive``) weaves past what it
-    #: met, so fewer of its frames see one (24.6 % for 0.35).
+    #: met, so fewer of its frames see one (25-31 % for 0.35 over 600-1,000
+    #: frames of the night scene's labels).
     share: Annotated[Float, Field(gt=0, lt=1)] = 0.35
     kinds: Annotated[list[ObstacleKind], Field(min_length=1)] = [
         "large_angular", "ejecta_block", "small_angular", "aggregate", "hole", "crater"]
