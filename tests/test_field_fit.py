@@ -13,14 +13,19 @@ pytestmark = [pytest.mark.render, pytest.mark.slow]
 @pytest.fixture(scope="module")
 def day_set(tmp_path_factory, scene_kit):
     """30 half-size day frames (0.2 m apart, 35 % obstacles) with passes,
-    under the protocol."""
+    under the protocol, of the assumed day scene (50 mW, gravel spread 0.3:
+    false alarms that a power fit can read)."""
     pytest.importorskip("mitsuba")
     from support import with_overrides
 
     from slsim.pipeline.dataset import DatasetRequest, run_dataset
     from slsim.pipeline.protocol import apply_protocol
 
-    raw = scene_kit.small(scene_kit.load("bumper_day_1p2m"), 646, 484).model_dump()
+    from slsim.config import load_scene
+    from support import ROOT
+
+    assumed = load_scene(ROOT / "scenes" / "assumed" / "bumper_day_1p2m.yaml")
+    raw = scene_kit.small(assumed, 646, 484).model_dump()
     scene = with_overrides(raw, {"render.window_spp": 64, "render.laser_spp": 64})
     scene, request = apply_protocol(scene, DatasetRequest(frames=30, seed=3, exr=True, crop="detector"))
     out = tmp_path_factory.mktemp("field") / "day"

@@ -154,8 +154,8 @@ def small_sweep(scene_kit):
     pytest.importorskip("mitsuba")
     from slsim.pipeline.rendered_sweep import RenderedSweep, RenderedSweepRequest
 
-    # Incoherent dots: Eq. 1 and the closed form know no speckle.
-    scene = _small(scene_kit, **{"camera.speckle": None})
+    # Incoherent dots, diffraction-limited: Eq. 1 and the closed form know no speckle and no lens blur.
+    scene = _small(scene_kit, **{"camera.speckle": None, "camera.psf.aberration_sigma_um": 0.0})
     grid = SweepGrid((0.01, 0.03, 0.1), (660.0, 760.0))
     sweep = RenderedSweep(scene, grid, RenderedSweepRequest(frames=2, seed=4))
     records = [sweep.score_frame(i) for i in range(2)]

@@ -253,7 +253,7 @@ def test_fig13_renders_scores_and_prints_the_table_beside_the_papers(tmp_path, s
     assert "paper 1.2 m" in result.output and "F1 Score" in result.output and "1544" in result.output
     scores = json.loads((tmp_path / "out" / "scores.json").read_text())
     night = scores["conditions"]["bumper_night_1p2m"]
-    assert night["total"] == 6 and night["fitted"] is False
+    assert night["total"] == 6 and night["fitted"] is True  # the shipped unknowns were fitted to it
     assert set(night["false_alarm_rate"]) == {"slsim", "paper", "p_value", "agrees"}
     assert night["false_alarm_rate"]["paper"] == {"count": 19, "of": 1100, "rate": 19 / 1100}
     assert "agreement with the paper" in result.output and "Fisher" in result.output

@@ -63,6 +63,7 @@ def _patch_scene(scene_kit, speckle, shift_m: float = 0.0):
     exactly lambda N = 4.65 um."""
     return scene_kit.small(scene_kit.variant("bumper_night_1p2m", **{
         "camera.lens.f_number": 4.65 / 0.66, "camera.speckle": speckle, "render.window_px": 128,
+        "camera.psf.aberration_sigma_um": 0.0,  # the lens blur would average the grains: not this test's subject
         "projectors.0.waist_radius_x_mm": 35.0, "projectors.0.waist_radius_y_mm": 35.0,
         "projectors.0.divergence_mrad": 0.0,
         "projectors.0.beams": {"layout": "row", "count": 1, "inter_beam_angle_deg": 1.0},
