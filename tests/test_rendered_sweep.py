@@ -3,6 +3,7 @@ of whole frames, renders at the new line, Eq. 1's linearity and closed
 form, and the binomial law of the design answer's interval."""
 
 import csv
+import math
 import json
 import shutil
 import subprocess
@@ -397,3 +398,19 @@ def test_the_sweeps_protocol_shutter_is_the_one_a_set_at_that_line_and_power_wou
     # what is compared moves: the laser is fainter at 800 nm (the QE falls), and 3x the power shortens the shutter
     assert np.nanmedian(meterings[800.0].laser_e_per_s) < 0.8 * np.nanmedian(meterings[660.0].laser_e_per_s)
     assert meterings[660.0].shutter_s(scene, laser_scale=3.0) < 0.9 * meterings[660.0].shutter_s(scene)
+
+
+def test_the_power_for_a_false_alarm_rate_is_interpolated_in_log_power():
+    """Rates 100 %, 60 %, 2 % at 10, 20, 40 mW: 4.1 % is reached between 20
+    and 40 mW, (0.60 - 0.041) / (0.60 - 0.02) of the way in log power; a
+    rate met at the lowest power gives it, one never met gives None, and a
+    rise after the crossing does not move it."""
+    from slsim.pipeline.rendered_sweep import power_for_false_alarm_rate
+
+    f = (0.60 - 0.041) / (0.60 - 0.02)
+    expected = math.exp(math.log(0.02) + f * (math.log(0.04) - math.log(0.02)))
+    assert power_for_false_alarm_rate([0.01, 0.02, 0.04, 0.08], [1.0, 0.6, 0.02, 0.3], 0.041) == \
+        pytest.approx(expected, rel=1e-12)
+    assert power_for_false_alarm_rate([0.01, 0.02], [0.03, 0.6], 0.041) == 0.01
+    assert power_for_false_alarm_rate([0.01, 0.02], [0.5, 0.3], 0.041) is None
+    assert power_for_false_alarm_rate([0.01, 0.02], [float("nan"), 0.01], 0.041) == 0.02
