@@ -46,6 +46,19 @@ def unknowns(
                        f"[{_value(u['prior'][0])}, {_value(u['prior'][1])}]{unit}: {u['source']}")
 
 
+def _power_grid(powers: str) -> tuple[float, ...]:
+    """``--laser-power-w`` as at least three powers > 0 W; exit 2 otherwise."""
+    from slsim.design.sweep import parse_axis
+
+    try:
+        grid = parse_axis(powers, "--laser-power-w")
+    except ValueError as exc:
+        _fail(str(exc))
+    if len(grid) < 3 or min(grid) <= 0:
+        _fail(f"--laser-power-w: give at least three powers > 0 W (got {powers!r})")
+    return grid
+
+
 @app.command("fit-power")
 def fit_power(
     sets: List[Path] = typer.Argument(..., metavar="SET...", help="Finished `slsim dataset --exr` sets of the "
@@ -59,24 +72,19 @@ def fit_power(
 ) -> None:
     """Fit the laser power to seed 000's Fig. 13 counts: each set is
     re-exposed at every power of the grid under its protocol (no render),
-    scored, and the binomial likelihood of the paper's counts profiled.
+    scored, and the likelihood of the paper's counts (their posterior
+    predictive law given the simulated counts) profiled.
     The 0.7 m day condition is held out for the blind prediction and
     refused here."""
     import tempfile
 
-    from slsim.design.sweep import parse_axis
     from slsim.pipeline.field_fit import fit_laser_power, plot_power_fit
     from slsim.pipeline.reexpose import read_source
     from slsim.products.io import to_json
     from slsim.scoring.confusion import PAPER_FIG13
     from slsim.scoring.likelihood import interval_text
 
-    try:
-        grid = parse_axis(powers, "--laser-power-w")
-    except ValueError as exc:
-        _fail(str(exc))
-    if len(grid) < 3 or min(grid) <= 0:
-        _fail(f"--laser-power-w: give at least three powers > 0 W (got {powers!r})")
+    grid = _power_grid(powers)
     by_condition = {}
     for folder in sets:
         try:
@@ -171,10 +179,10 @@ def fit(
 ) -> None:
     """Fit the laser power and the rendered unknowns jointly to seed 000's
     Fig. 13 counts: a protocol set per condition at every rendered point,
-    re-exposed at every power, scored at its F1-best T; the binomial
-    likelihood of the paper's TP/FN and FP/TN summed over the conditions
-    and profiled for each unknown."""
-    from slsim.design.sweep import parse_axis
+    re-exposed at every power, scored at its F1-best T; the likelihood of
+    the paper's TP/FN and FP/TN (their posterior predictive law given the
+    simulated counts) summed over the conditions and profiled for each
+    unknown."""
     from slsim.pipeline.joint_fit import fit_unknowns, plot_joint_fit
     from slsim.products.io import to_json
     from slsim.scoring.confusion import PAPER_FIG13
@@ -185,12 +193,7 @@ def fit(
         if name not in PAPER_FIG13:
             _fail(f"scene {name!r} is no Fig. 13 condition ({', '.join(PAPER_FIG13)})")
     grid = _rendered_grid(vary)
-    try:
-        power_grid = parse_axis(powers, "--laser-power-w")
-    except ValueError as exc:
-        _fail(str(exc))
-    if len(power_grid) < 3 or min(power_grid) <= 0:
-        _fail(f"--laser-power-w: give at least three powers > 0 W (got {powers!r})")
+    power_grid = _power_grid(powers)
     if frames < 2:
         _fail(f"--frames: at least 2 (got {frames})")
     for name, values in grid.items():

@@ -7,8 +7,9 @@ under the scene's protocol -- the shutter that puts the clear-ground dots
 at 230 DN at that power (:meth:`slsim.pipeline.protocol.Metering.shutter_s`
 on the condition's metering, rendered once) and the F1-best threshold of
 the Fig. 11 sweep -- and scored with slsim's detector against the set's
-labels. The binomial log-likelihood of the field's counts, summed over the
-conditions fitted jointly, is profiled over the grid.
+labels. The log-likelihood of the field's counts (their posterior
+predictive law given the simulated counts), summed over the conditions
+fitted jointly, is profiled over the grid.
 
 What re-exposure keeps from the source set: its renders, so motion blur
 keeps the length of the source's shutter. A night fit whose protocol

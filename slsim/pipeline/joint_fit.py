@@ -8,7 +8,7 @@ under its protocol with its passes kept, in ``OUT/sets/<k>/<condition>``
 (finished sets, so an interrupted fit resumes). The laser power is linear
 and costs no render: each set is re-exposed at every power of its grid
 (:func:`slsim.pipeline.field_fit.score_at_power`, the protocol's shutter
-and F1-best T at that power). The binomial log-likelihood of the field's
+and F1-best T at that power). The log-likelihood of the field's
 TP/FN and FP/TN (given the simulated counts: the posterior predictive law
 of :mod:`slsim.scoring.likelihood`), summed over the conditions, fills a
 table over (rendered point, power); each unknown's profile (the table
