@@ -66,17 +66,21 @@ CASES = {
     # A. scenes that used to validate and then crash the renderer or design
     "fan_too_wide_row": (BUMPER, NIGHT + "projectors:\n  - name: laser\n    beams: {layout: row, count: 11, "
                          "inter_beam_angle_deg: 20}\n",
-                         "projectors[0].beams", ("fan is too wide", "evanescent", "1.71")),
+                         "projectors[0].beams", ("fan is too wide", "evanescent", "1.71", "beams.count",
+                                                  "beams.inter_beam_angle_deg")),
     "fan_too_wide_grid": (PIXL, "projectors:\n  - {name: sparse, beams: {layout: grid, rows: 5, columns: 7, "
                           "pitch_x_deg: 30, pitch_y_deg: 4}}\n",
-                          "projectors[1].beams", ("fan is too wide", "evanescent")),
+                          "projectors[1].beams", ("fan is too wide", "evanescent", "beams.rows and beams.columns",
+                                                   "beams.pitch_x_deg")),
     "central_beam_at_the_sky": (BUMPER, NIGHT + "projectors:\n  - {name: laser, toe_in_y_deg: 70}\n",
-                                "projectors[0]", ("central beam points above the horizon", "toe_in_y_deg 70")),
+                                "projectors[0]", ("central beam points above the horizon", "toe_in_y_deg 70",
+                                                 "projectors[0].toe_in_x_deg and toe_in_y_deg")),
     "camera_sees_the_underside": (BUMPER, NIGHT + "rig: {pitch_deg: 80}\n"
                                   "terrain: {slope_deg: 20, slope_azimuth_deg: 0}\n",
-                                  "rig.pitch_deg", ("from behind", "terrain.slope_deg 20")),
+                                  "rig.pitch_deg", ("from behind", "terrain.slope_deg 20", "raise rig.pitch_deg",
+                                                   "lower terrain.slope_deg")),
     "projector_below_the_ground": (BUMPER, NIGHT + "rig: {roll_deg: 90, baseline_m: 3}\n",
-                                   "rig.baseline_m", ("below the ground",)),
+                                   "rig.baseline_m", ("below the ground", "shorten rig.baseline_m", "rig.roll_deg")),
     "sun_on_the_horizon": (BUMPER, "environment: {body: moon, sun: {elevation_deg: 0}}\n",
                            "environment.sun.elevation_deg", ("above the horizon", "`sun: null`", "(got 0)")),
     "sun_below_the_horizon": (BUMPER, "environment: {body: moon, sun: {elevation_deg: -10}}\n",
@@ -92,9 +96,10 @@ CASES = {
                                             "projectors[0].wavelength_nm", ("camera sees nothing at 1500 nm",)),
     "spectrl2_on_the_moon": (BUMPER, "environment: {body: moon, sun: {spectrum: spectrl2, elevation_deg: 30}}\n",
                              "environment.sun.spectrum",
-                             ("'spectrl2'", "Earth's atmosphere", "on the Moon use blackbody")),
+                             ("'spectrl2'", "Earth's atmosphere",
+                              "on the Moon set environment.sun.spectrum to blackbody")),
     "g173_global_on_mars": (PIXL, "environment: {sun: {spectrum: astm_g173_global}}\n",
-                            "environment.sun.spectrum", ("'astm_g173_global'", "on Mars use")),
+                            "environment.sun.spectrum", ("'astm_g173_global'", "on Mars set environment.sun.spectrum")),
     "g173_direct_on_the_moon": (BUMPER, "environment: {body: moon, sun: {spectrum: astm_g173_direct, "
                                 "elevation_deg: 30}}\n", "environment.sun.spectrum", ("Earth's atmosphere",)),
     "sensor_too_big": (BUMPER, NIGHT + "camera: {sensor: {width_px: 100000, height_px: 100000}}\n",
@@ -160,8 +165,11 @@ def test_bad_scene_is_one_config_error_naming_file_and_field(tmp_path, case):
 def test_cli_exits_2_with_one_line_and_no_traceback(tmp_path, case):
     parent, body, field, phrases = CASES[case]
     path = _write(tmp_path, body, parent)
-    proc = subprocess.run([sys.executable, "-m", "slsim.cli", "design", str(path), "--json"],
-                          capture_output=True, text=True)
+    # Render memory stops only the commands that render (the closed-form
+    # design of a huge sensor is a valid question: test_faults.py).
+    command = ["render", str(path), "-o", str(tmp_path / "out")] if case == "sensor_too_big" else \
+        ["design", str(path), "--json"]
+    proc = subprocess.run([sys.executable, "-m", "slsim.cli", *command], capture_output=True, text=True)
     assert proc.returncode == 2
     assert proc.stdout == "" and "Traceback" not in proc.stderr
     _assert_one([line for line in proc.stderr.splitlines() if line.strip()], path, field, *phrases,
@@ -454,7 +462,7 @@ def test_holes_need_a_terrain_mesh(tmp_path, scene_dir):
     with pytest.raises(ConfigError) as err:
         load_scene(path)
     assert str(err.value) == f"{path}: world.holes: holes are dug into a terrain mesh; this scene has none " \
-                             "(world.terrain_mesh is null)"
+                             "(world.terrain_mesh is null): give world.terrain_mesh or remove world.holes"
 
 
 def test_obstacles_need_a_swath(tmp_path, scene_dir):

@@ -39,9 +39,10 @@ def _fail(message: str) -> None:
     raise typer.Exit(USAGE_ERROR)
 
 
-def _load(scene_path: Path):
+def _load(scene_path: Path, render: bool = True):
     """Load a scene; errors exit 2, wrong-unit warnings print as
-    ``slsim: warning: <file>: <field>: ...``."""
+    ``slsim: warning: <file>: <field>: ...``. ``render=False`` for the
+    closed-form commands (:func:`slsim.config.load_scene`)."""
     import warnings
 
     from slsim.config import ConfigError, ConfigWarning, load_scene
@@ -50,7 +51,7 @@ def _load(scene_path: Path):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ConfigWarning)
         try:
-            scene = load_scene(scene_path)
+            scene = load_scene(scene_path, render=render)
         except ConfigError as exc:
             failure = str(exc)
     for w in caught:  # before the error: a wrong unit often explains it
@@ -80,6 +81,12 @@ def progress_bar(label: str, unit: str = ""):
         yield lambda done, total: bar.update(task, completed=done, total=total)
 
 
+def _os_error_line(exc: OSError) -> str:
+    """``slsim: error: FILE: REASON`` for a failed read or write."""
+    where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+    return f"slsim: error: {where}{exc.strerror or exc}"
+
+
 @contextlib.contextmanager
 def _run_failures():
     """A run that fails for a reason outside the input (a full disk, a
@@ -90,8 +97,7 @@ def _run_failures():
     try:
         yield
     except OSError as exc:
-        where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
-        typer.echo(f"slsim: error: {where}{exc.strerror or exc}", err=True)
+        typer.echo(_os_error_line(exc), err=True)
         raise typer.Exit(RUN_FAILED) from None
     except RendererUnavailable as exc:
         typer.echo(f"slsim: error: {exc}", err=True)
@@ -124,7 +130,7 @@ def design(scene: Path = SceneArg, as_json: bool = JsonOpt) -> None:
     from slsim.design import design as run_design
     from slsim.report_tables import design_table
 
-    result = run_design(_load(scene))
+    result = run_design(_load(scene, render=False))
     if as_json:
         _print_json(result.to_dict())
     else:
@@ -150,7 +156,7 @@ def budget(scene: Path = SceneArg, as_json: bool = JsonOpt,
             check_output_file(plot, (".png",), "--plot")
         except OutputError as exc:
             _fail(str(exc))
-    cfg = _load(scene)
+    cfg = _load(scene, render=False)
     result = run_budget(cfg)
     if as_json:
         _print_json(result.to_dict())
@@ -323,7 +329,7 @@ def dataset(
     labels as COCO keypoint annotations.
     """
     from slsim.pipeline.dataset import DEFAULT_WORKERS, DatasetRequest, check_dataset_dir, run_dataset
-    from slsim.products.atomic import OutputError
+    from slsim.products.atomic import OutputError, check_work_dir
 
     if str(scene) == "export":
         _export_coco(folder, coco)
@@ -349,6 +355,10 @@ def dataset(
     except ValueError as exc:
         _fail(str(exc))
     _check_crop(scene, cfg, request)
+    try:
+        check_work_dir(out)  # the location first: the protocol's metering renders
+    except OutputError as exc:
+        _fail(str(exc))
     cfg, request = _with_protocol(scene, cfg, request)
     try:
         check_dataset_dir(out, cfg, request)
@@ -555,6 +565,12 @@ def main() -> None:
         sys.exit(exc.exit_code)
     except (KeyboardInterrupt, typer.Abort):  # pragma: no cover
         code = 130
+    except OSError as exc:
+        # A disk that fills or fails where no command caught it: still one
+        # line and exit 1 (every writer stages its files, so nothing is
+        # half-written).
+        typer.echo(_os_error_line(exc), err=True)
+        sys.exit(RUN_FAILED)
     except RuntimeError as exc:
         # Dr.Jit wraps an interrupt raised inside a render in a RuntimeError.
         if not _caused_by_interrupt(exc):

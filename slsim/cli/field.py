@@ -85,6 +85,8 @@ def fit_power(
     from slsim.scoring.likelihood import interval_text
 
     grid = _power_grid(powers)
+    if out is not None:
+        _work_dir(out)
     by_condition = {}
     for folder in sets:
         try:
@@ -147,6 +149,17 @@ def _rendered_grid(specs: list[str]) -> dict[str, list[float]]:
     return grid
 
 
+def _work_dir(out: Path) -> Path:
+    """``-o`` of a resumable command, refused (exit 2) before any work when
+    nothing can be written there."""
+    from slsim.products.atomic import OutputError, check_work_dir
+
+    try:
+        return check_work_dir(out)
+    except OutputError as exc:
+        _fail(str(exc))
+
+
 def _fit_scenes(scenes: List[Path], what: str) -> dict:
     """The Fig. 13 conditions to fit, by name; the held-out one refused (exit 2)."""
     from slsim.scoring.confusion import PAPER_FIG13
@@ -189,6 +202,7 @@ def fit(
     from slsim.scoring.likelihood import interval_text
 
     cfgs = _fit_scenes(scenes, "fit")
+    _work_dir(out)
     for name in cfgs:
         if name not in PAPER_FIG13:
             _fail(f"scene {name!r} is no Fig. 13 condition ({', '.join(PAPER_FIG13)})")
@@ -253,6 +267,7 @@ def screen(
     if frames < 2 or trajectories < 2 or levels < 2:
         _fail(f"--frames, --trajectories and --levels: each at least 2 (got {frames}, {trajectories}, {levels})")
     cfgs = _fit_scenes(scenes, "screen")
+    _work_dir(out)
     names = [n.strip() for n in unknowns_.split(",") if n.strip()]
     try:
         chosen = screened_unknowns(cfgs, names)

@@ -330,7 +330,7 @@ def budget(scene: Path = typer.Argument(Path("scenes/pixl_dense.yaml"), metavar=
         _fail(f"--samples: at least 100 draws (got {samples})")
     inputs = BudgetInputs(centroid_sigma_px=centroid_px, calibration_sigma_m=calibration_um * 1e-6,
                           samples=samples, seed=seed)
-    cfg = _load(scene)
+    cfg = _load(scene, render=False)
     if out is not None:
         out = _out(out)
     result = _ranging_errors(lambda: run_budget(cfg, inputs))

@@ -4,6 +4,7 @@ detector on frames, and detectors scored against labelled sets."""
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import List, Optional
 
@@ -117,16 +118,18 @@ def _crop_origin(text: str | None) -> tuple[int, int] | None:
     return x0, y0
 
 
-def _detector(detector: str | None, detector_cmd: str | None, params):
+def _detector(detector: str | None, detector_cmd: str | None, params, timeout_s: float = 60.0):
     from slsim.scoring.harness import CommandDetector, builtin_detector, load_detector
 
     if detector and detector_cmd:
         _fail("--detector and --detector-cmd: give one or the other")
+    if not (math.isfinite(timeout_s) and timeout_s > 0):
+        _fail(f"--detector-timeout-s: must be a number of seconds > 0 (got {timeout_s:g})")
     try:
         if detector:
             return load_detector(detector), detector
         if detector_cmd:
-            return CommandDetector(detector_cmd), detector_cmd
+            return CommandDetector(detector_cmd, timeout_s), detector_cmd
     except ValueError as exc:
         _fail(str(exc))
     return builtin_detector(params), f"slsim ({params.background}, T = {params.threshold_dn:g} DN)"
@@ -149,6 +152,8 @@ def score(
                                             show_default=False),
     max_drop: float = typer.Option(0.01, "--max-drop", help="Tolerated F1 drop / false-alarm rise with "
                                    "--baseline."),
+    timeout_s: float = typer.Option(60.0, "--detector-timeout-s", help="With --detector-cmd: seconds the "
+                                    "program may take on one frame before the run stops, naming the frame."),
 ) -> None:
     """Score a hazard detector on labelled sets: seed 000's Fig. 13 table
     (with and without transition frames), dot-level scores and, with
@@ -157,7 +162,14 @@ def score(
     from slsim.scoring.table import fig13_table
 
     params = _params(background, threshold, min_pixels, centroid, shift_rows)
-    fn, name = _detector(detector, detector_cmd, params)
+    fn, name = _detector(detector, detector_cmd, params, timeout_s)
+    if plots is not None:
+        from slsim.products.atomic import OutputError, check_work_dir
+
+        try:
+            check_work_dir(plots, "--plots")
+        except OutputError as exc:
+            _fail(str(exc))
     if not 0 <= max_drop < 1:
         _fail(f"--max-drop: must be in [0, 1) (got {max_drop})")
     base = None
@@ -246,7 +258,7 @@ def fig13(
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
     from slsim.pipeline.dataset import DatasetRequest, check_dataset_dir, run_dataset
-    from slsim.products.atomic import OutputError, committed_files
+    from slsim.products.atomic import OutputError, check_work_dir, committed_files
     from slsim.products.io import to_json
     from slsim.scoring.harness import builtin_detector, score_set, scores_to_dict
     from slsim.scoring.sweeps import plot_sweeps, sweep_set
@@ -257,6 +269,10 @@ def fig13(
     from slsim.scoring.table import fig13_table
 
     params = _params(background, threshold, min_pixels, centroid, shift_rows)
+    try:
+        check_work_dir(out)  # before any protocol metering renders
+    except OutputError as exc:
+        _fail(str(exc))
     names = list(_paper_frames()) if conditions is None else [c.strip() for c in conditions.split(",") if c.strip()]
     if not names:
         _fail("--conditions: name at least one scene")

@@ -120,7 +120,7 @@ def sweep(scene: Path = SceneArg,
             raise ValueError("--target-false-alarm-rate: only with --rendered")
     except ValueError as exc:
         _fail(str(exc))
-    cfg = _load(scene)
+    cfg = _load(scene, render=rendered)
     if rendered:
         from dataclasses import replace
 

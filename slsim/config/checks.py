@@ -76,21 +76,29 @@ def scene_problems(scene: Scene) -> list[tuple[tuple, str]]:
     problems = _sun_problems(scene) + _geometry_problems(scene) + _response_problems(scene)
     if scene.world.holes and scene.world.terrain_mesh is None:
         problems.append((("world", "holes"), "holes are dug into a terrain mesh; this scene has none "
-                         "(world.terrain_mesh is null)"))
+                         "(world.terrain_mesh is null): give world.terrain_mesh or remove world.holes"))
     if scene.world.target is not None and scene.world.terrain_mesh is not None:
         problems.append((("world", "target"), "a scene has a PIXL target or a terrain mesh, not both "
                          "(set world.terrain_mesh: null)"))
     problems += _obstacle_problems(scene)
     if not any(loc[0] == "projectors" and loc[-1] == "wavelength_nm" for loc, _ in problems):
         problems += _speckle_problems(scene)  # a wavelength refused already says enough
-    need, have = render_memory_bytes(scene), physical_memory_bytes()
-    if have and need > have:
-        s, n = scene.camera.sensor, len(_pass_names(scene))
-        problems.append((("camera", "sensor", "width_px"),
-                         f"a {s.width_px} x {s.height_px} px sensor needs about {_gib(need)} to render "
-                         f"(estimate: {n} float32 pass{'es' if n != 1 else ''} plus working frames), more "
-                         f"than this machine's {_gib(have)} of physical memory"))
     return problems
+
+
+def render_problems(scene: Scene) -> list[tuple[tuple, str]]:
+    """Faults that stop a render only (a closed-form design of the same
+    scene is a valid question): a sensor whose render needs more than this
+    machine's physical memory."""
+    need, have = render_memory_bytes(scene), physical_memory_bytes()
+    if not have or need <= have:
+        return []
+    s, n = scene.camera.sensor, len(_pass_names(scene))
+    return [(("camera", "sensor", "width_px"),
+             f"a {s.width_px} x {s.height_px} px sensor needs about {_gib(need)} to render "
+             f"(estimate: {n} float32 pass{'es' if n != 1 else ''} plus working frames), more than this "
+             f"machine's {_gib(have)} of physical memory: lower camera.sensor.width_px and height_px, or "
+             f"render on a larger machine")]
 
 
 def _speckle_problems(scene: Scene) -> list[tuple[tuple, str]]:
@@ -102,9 +110,10 @@ def _speckle_problems(scene: Scene) -> list[tuple[tuple, str]]:
     r, psf = scene.render, scene.camera.psf
     if r.laser_full_frame or r.thin_lens:
         return [(loc, "speckle is simulated in the laser dot windows; render.laser_full_frame and "
-                      "render.thin_lens render without them")]
+                      "render.thin_lens render without them: set both false, or camera.speckle: null")]
     if psf is None or not psf.diffraction:
-        return [(loc, "speckle is the coherent image through the pupil: it needs camera.psf with diffraction on")]
+        return [(loc, "speckle is the coherent image through the pupil: it needs camera.psf with diffraction on "
+                      "(camera.psf.diffraction: true), or camera.speckle: null")]
     pitch = max(scene.camera.sensor.pixel_pitch_x_um, scene.camera.sensor.pixel_pitch_y_um)
     for p in scene.projectors:
         if p.wavelength_nm < 100:
@@ -119,6 +128,13 @@ def _speckle_problems(scene: Scene) -> list[tuple[tuple, str]]:
     return []
 
 
+def _fewer_beams(beams) -> str:
+    """What to edit for a fan too wide: the beam fields of its layout."""
+    if beams.layout == "row":
+        return "lower beams.count or beams.inter_beam_angle_deg"
+    return "lower beams.rows and beams.columns, or beams.pitch_x_deg and pitch_y_deg"
+
+
 def _obstacle_problems(scene: Scene) -> list[tuple[tuple, str]]:
     obstacles = scene.world.obstacles
     if obstacles is None:
@@ -128,7 +144,8 @@ def _obstacle_problems(scene: Scene) -> list[tuple[tuple, str]]:
         out.append((("world", "obstacles"), "obstacles line the hazard swath; this scene has no `hazard` "
                     "section (hazard.swath_width_m)"))
     if scene.world.target is not None:
-        out.append((("world", "obstacles"), "obstacles go on rover terrain, not on a PIXL target"))
+        out.append((("world", "obstacles"), "obstacles go on rover terrain, not on a PIXL target: remove "
+                    "world.obstacles or world.target"))
     return out
 
 
@@ -145,8 +162,8 @@ def _sun_problems(scene: Scene) -> list[tuple[tuple, str]]:
     if sun is not None and sun.spectrum in TERRESTRIAL_SPECTRA and body != "earth":
         where = {"moon": "the Moon", "mars": "Mars"}.get(body, body)
         return [(("environment", "sun", "spectrum"),
-                 f"{sun.spectrum!r} is a spectrum under the Earth's atmosphere; on {where} use "
-                 f"blackbody or astm_g173_extraterrestrial")]
+                 f"{sun.spectrum!r} is a spectrum under the Earth's atmosphere; on {where} set "
+                 f"environment.sun.spectrum to blackbody or astm_g173_extraterrestrial")]
     return []
 
 
@@ -165,10 +182,12 @@ def _geometry_problems(scene: Scene) -> list[tuple[tuple, str]]:
     if pose.camera_to_rover[:, 2] @ normal >= 0:
         return [(("rig", "pitch_deg"), f"the optical axis (pitch_deg {rig.pitch_deg:g}{slope}) meets the "
                                        "terrain plane from behind: the camera would look at the underside "
-                                       "of the ground")]
+                                       "of the ground; raise rig.pitch_deg (the camera's depression below "
+                                       "the horizon)" + (" or lower terrain.slope_deg" if slope else ""))]
     if (pose.projector_position_m - ground) @ normal <= 0:
         return [(("rig", "baseline_m"), f"the projector, {rig.baseline_m:g} m along camera +x (roll_deg "
-                                        f"{rig.roll_deg:g}{slope}), sits on or below the ground/target plane")]
+                                        f"{rig.roll_deg:g}{slope}), sits on or below the ground/target plane; "
+                                        f"shorten rig.baseline_m or change rig.roll_deg")]
     problems = []
     for i, proj in enumerate(scene.projectors):
         orders = grating_orders(proj)
@@ -179,8 +198,7 @@ def _geometry_problems(scene: Scene) -> list[tuple[tuple, str]]:
         if reach >= 1:
             problems.append((("projectors", i, "beams"),
                              f"the fan is too wide: the outermost grating orders would need a direction "
-                             f"sine of {reach:.3g} (> 1, evanescent); use fewer beams or smaller beam "
-                             f"angles"))
+                             f"sine of {reach:.3g} (> 1, evanescent); {_fewer_beams(proj.beams)}"))
             continue
         d = pose.camera_to_rover @ beam_directions_projector(proj)[int(np.argmin(np.abs(orders).sum(axis=1)))]
         point = intersect_plane(pose.projector_position_m, d[None, :], ground, normal)[0]
@@ -192,10 +210,11 @@ def _geometry_problems(scene: Scene) -> list[tuple[tuple, str]]:
             problems.append((("projectors", i),
                              f"the central beam {what}: toe_in_x_deg {proj.toe_in_x_deg:g} and "
                              f"toe_in_y_deg {proj.toe_in_y_deg:g} turn it away from the ground "
-                             f"(rig.pitch_deg {rig.pitch_deg:g})"))
+                             f"(rig.pitch_deg {rig.pitch_deg:g}); bring projectors[{i}].toe_in_x_deg and "
+                             f"toe_in_y_deg towards 0"))
         else:
             problems.append((("rig", "pitch_deg"), f"projector {proj.name!r}: the central beam {what} "
-                                                   f"(pitch_deg {rig.pitch_deg:g}{slope})"))
+                                                   f"(pitch_deg {rig.pitch_deg:g}{slope}); raise rig.pitch_deg"))
     return problems
 
 

@@ -23,7 +23,8 @@ numbers nor numbers for switches, a Sun above the horizon, fractions in
   that views the terrain plane from behind, or a projector below it);
 * a laser line (+/- 4 line widths) where QE x filter x lens is zero;
 * a sensor whose render would not fit in physical memory
-  (:func:`slsim.config.checks.render_memory_bytes`).
+  (:func:`slsim.config.checks.render_memory_bytes`), unless the scene is
+  loaded for a closed-form command (``render=False``).
 
 Values that are valid but look like the wrong unit raise a
 :class:`ConfigWarning` (same message format) instead; see
@@ -41,7 +42,7 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ValidationError
 
-from slsim.config.checks import scene_problems, unit_warnings
+from slsim.config.checks import render_problems, scene_problems, unit_warnings
 from slsim.config.models import Scene
 
 EXTENDS_KEY = "extends"
@@ -267,12 +268,14 @@ def _origin_of(loc: tuple, origin: dict, default: str) -> str:
     return found
 
 
-def load_scene(path: str | Path) -> Scene:
+def load_scene(path: str | Path, render: bool = True) -> Scene:
     """Load and validate a scene file (following ``extends:``).
 
     Raises :class:`ConfigError` for anything invalid (see the module
     docstring) and warns with :class:`ConfigWarning` for values that look
-    like the wrong unit.
+    like the wrong unit. ``render=False`` loads a scene for the closed-form
+    commands (design, budget, sweep): what only a render needs (the memory
+    check) is not asked of it.
     """
     path = Path(path)
     shown = str(path)
@@ -300,7 +303,7 @@ def load_scene(path: str | Path) -> Scene:
             problems.append((_origin_of(loc, origin, shown), _format_loc(loc), msg))
         raise ConfigError(problems) from None
     _check_spectra(raw, origin, shown)
-    found = scene_problems(scene)
+    found = scene_problems(scene) + (render_problems(scene) if render else [])
     refused = {loc for loc, _ in found}
     for loc, problem in unit_warnings(scene):
         if loc not in refused:  # an error on the field already says it

@@ -16,6 +16,7 @@ import contextlib
 import glob
 import os
 import shutil
+import tempfile
 from pathlib import Path
 from typing import Iterator, Sequence
 
@@ -60,8 +61,30 @@ def sweep_stale(target: Path) -> None:
             shutil.rmtree(p, ignore_errors=True) if p.is_dir() else p.unlink(missing_ok=True)
 
 
+def cannot_create_in(directory: Path) -> str | None:
+    """Why no file can be created in ``directory``, or None when one can.
+
+    Permission bits do not say it: root passes every ``access()`` check, a
+    read-only mount or a pseudo-filesystem (``/proc``, ``/sys``) refuses
+    what its modes allow. So a hidden file is created there and removed."""
+    try:
+        fd, name = tempfile.mkstemp(prefix=".slsim-probe-", dir=directory)
+    except OSError as exc:
+        return exc.strerror or str(exc)
+    os.close(fd)
+    os.unlink(name)
+    return None
+
+
+def _require_creatable(path: Path, directory: Path, option: str) -> None:
+    why = cannot_create_in(directory)
+    if why is not None:
+        raise OutputError(f"{option} {path}: cannot create files in {directory} ({why})")
+
+
 def _writable_ancestor(path: Path, option: str) -> None:
-    """The nearest existing ancestor of ``path`` must be a writable directory."""
+    """The nearest existing ancestor of ``path`` must be a directory where
+    files can be created."""
     probe = path.parent
     while not probe.exists():
         if probe == probe.parent:
@@ -69,8 +92,7 @@ def _writable_ancestor(path: Path, option: str) -> None:
         probe = probe.parent
     if not probe.is_dir():
         raise OutputError(f"{option} {path}: {probe} is not a directory")
-    if not os.access(probe, os.W_OK | os.X_OK):
-        raise OutputError(f"{option} {path}: {probe} is not writable")
+    _require_creatable(path, probe, option)
 
 
 def check_output_dir(path: Path, option: str = "-o", manifest: str = MANIFEST) -> Path:
@@ -86,8 +108,23 @@ def check_output_dir(path: Path, option: str = "-o", manifest: str = MANIFEST) -
         if entries and not (path / manifest).is_file():
             raise OutputError(f"{option} {path}: holds other files and is not an slsim output "
                               f"directory (no {manifest}); choose a new or empty directory")
-        if not os.access(path.parent if str(path.parent) else Path("."), os.W_OK | os.X_OK):
-            raise OutputError(f"{option} {path}: its parent directory is not writable")
+        _require_creatable(path, path.parent if str(path.parent) else Path("."), option)
+        _require_creatable(path, path, option)
+    else:
+        _writable_ancestor(path, option)
+    return path
+
+
+def check_work_dir(path: Path, option: str = "-o") -> Path:
+    """A folder a resumable command fills over several runs (``slsim fit``,
+    ``slsim screen``): new, or a directory where files can be created."""
+    if str(path).strip() in ("", "."):
+        raise OutputError(f"{option}: give a directory name (got {str(path)!r})")
+    path = Path(path)
+    if path.exists():
+        if not path.is_dir():
+            raise OutputError(f"{option} {path}: exists and is not a directory")
+        _require_creatable(path, path, option)
     else:
         _writable_ancestor(path, option)
     return path
@@ -106,8 +143,7 @@ def check_output_file(path: Path, suffixes: Sequence[str], option: str = "-o") -
     if path.parent.exists():
         if not path.parent.is_dir():
             raise OutputError(f"{option} {path}: {path.parent} is not a directory")
-        if not os.access(path.parent, os.W_OK | os.X_OK):
-            raise OutputError(f"{option} {path}: {path.parent} is not writable")
+        _require_creatable(path, path.parent, option)
     else:
         _writable_ancestor(path, option)
     return path

@@ -14,16 +14,14 @@ Writers write exactly the path they are given: callers wrap them in
 
 from __future__ import annotations
 
-import contextlib
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from slsim.products.passes import EXR_UNITS, is_laser_pass
+from slsim.products.quiet import as_os_error, quiet_native
 
 ELECTRONS_UNITS = "photo- and dark electrons read out per pixel (e-), float32"
 FRAME_FORMATS = {".png": "PNG", ".tif": "TIFF", ".tiff": "TIFF"}
@@ -38,7 +36,11 @@ def _write_exr(path: Path, channels: dict[str, np.ndarray], units: str) -> None:
 
     header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage, "slsim_units": units}
     data = {name: np.ascontiguousarray(img, dtype=np.float32) for name, img in channels.items()}
-    OpenEXR.File(header, data).write(str(path))
+    try:
+        with quiet_native():
+            OpenEXR.File(header, data).write(str(path))
+    except Exception as exc:  # OpenEXR raises RuntimeError for a failed write
+        raise as_os_error(exc, path) from None
 
 
 def write_passes_exr(path: Path, images: dict[str, np.ndarray]) -> None:
@@ -51,23 +53,6 @@ def write_electrons_exr(path: Path, electrons: np.ndarray) -> None:
     _write_exr(path, {"electrons": electrons}, ELECTRONS_UNITS)
 
 
-@contextlib.contextmanager
-def _quiet_stderr():
-    """Silence C-level stderr (OpenEXR prints its own diagnostics)."""
-    try:
-        fd = os.dup(2)
-    except OSError:
-        yield
-        return
-    with tempfile.TemporaryFile() as sink:
-        os.dup2(sink.fileno(), 2)
-        try:
-            yield
-        finally:
-            os.dup2(fd, 2)
-            os.close(fd)
-
-
 def read_passes_exr(path: Path) -> dict[str, np.ndarray]:
     """Channels of a passes file, by name; a clear :class:`ProductError` for
     a missing, unreadable or non-EXR file."""
@@ -77,7 +62,7 @@ def read_passes_exr(path: Path) -> dict[str, np.ndarray]:
     if not path.is_file():
         raise ProductError(f"{path}: no such passes file")
     try:
-        with _quiet_stderr(), OpenEXR.File(str(path), separate_channels=True) as f:
+        with quiet_native(), OpenEXR.File(str(path), separate_channels=True) as f:
             out = {name: np.array(ch.pixels, dtype=np.float32) for name, ch in f.channels().items()}
     except Exception as exc:  # OpenEXR raises bare exceptions for corrupt files
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__

@@ -31,10 +31,13 @@ later run can name the frames that changed.
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import json
 import math
+import os
 import shlex
+import signal
 import subprocess
 import tempfile
 from dataclasses import dataclass, field
@@ -107,17 +110,30 @@ class CommandDetector:
             command = self.template.format(**args)
         except (KeyError, IndexError, ValueError) as exc:
             raise ValueError(f"--detector-cmd: bad placeholder in {self.template!r} ({exc})") from None
+        # Its own session, so a timeout kills the whole group: a shell's
+        # child that hangs would otherwise hold the pipes open past the kill.
+        proc = subprocess.Popen(command, shell=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                start_new_session=True)
         try:
-            proc = subprocess.run(command, shell=True, capture_output=True, text=True, timeout=self.timeout_s)
+            stdout, stderr = proc.communicate(timeout=self.timeout_s)
         except subprocess.TimeoutExpired:
-            raise DetectorError(f"detector command timed out after {self.timeout_s:g} s on {frame}") from None
+            with contextlib.suppress(ProcessLookupError, PermissionError):
+                os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
+            raise DetectorError(f"detector command timed out after {self.timeout_s:g} s on {frame} "
+                                f"(--detector-timeout-s)") from None
+        except BaseException:
+            with contextlib.suppress(ProcessLookupError, PermissionError):
+                os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+            raise
         if proc.returncode != 0:
-            tail = proc.stderr.strip().splitlines()[-1:] or [""]
+            tail = stderr.strip().splitlines()[-1:] or [""]
             raise DetectorError(f"detector command exited {proc.returncode} on {frame}: {tail[0]}")
         try:
-            return json.loads(proc.stdout)
+            return json.loads(stdout)
         except ValueError:
-            raise DetectorError(f"detector command printed no JSON on {frame}: {proc.stdout[:80]!r}") from None
+            raise DetectorError(f"detector command printed no JSON on {frame}: {stdout[:80]!r}") from None
 
 
 def verdict(result) -> tuple[bool, np.ndarray, str | None]:
