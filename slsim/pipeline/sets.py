@@ -113,7 +113,9 @@ def check_dataset_dir(out: Path, scene: Scene, request: DatasetRequest, ident: d
         try:
             found = json.loads(manifest.read_text(encoding="utf-8"))["identity"]
         except (OSError, ValueError, KeyError, TypeError):
-            raise OutputError(f"-o {out}: {layout.MANIFEST} is not readable; not a set slsim can resume") from None
+            raise OutputError(f"-o {out}: {manifest} is damaged (not readable JSON), so the set's scene and seed "
+                              f"are unknown and it cannot be resumed; restore the file, or make the set in a new "
+                              f"folder") from None
         if found != json.loads(to_json(identity(scene, request) if ident is None else ident)):
             raise OutputError(f"-o {out}: holds a set made with another scene, seed or options "
                               f"({layout.MANIFEST}); choose a new folder")

@@ -279,8 +279,22 @@ def read_finished_set(out: Path) -> tuple[dict, list[dict]]:
         raise ValueError(f"{out}: not an slsim set (no readable {MANIFEST})") from None
     if not manifest.get("complete"):
         raise ValueError(f"{out}: the set is not finished (run slsim dataset again to finish it)")
-    lines = (out / "labels.jsonl").read_text(encoding="utf-8").splitlines()
-    return manifest, [json.loads(line) for line in lines]
+    labels = out / "labels.jsonl"
+    try:
+        lines = labels.read_text(encoding="utf-8").splitlines()
+    except FileNotFoundError:
+        raise ValueError(f"{labels}: missing (run slsim dataset again to rebuild it)") from None
+    records = []
+    for n, line in enumerate(lines, 1):
+        try:
+            records.append(json.loads(line))
+        except ValueError as exc:
+            raise ValueError(f"{labels}: line {n} is not a JSON record ({exc.msg}); the file is damaged "
+                             f"(run slsim dataset again to rebuild it)") from None
+    if len(records) != manifest.get("frames", len(records)):
+        raise ValueError(f"{labels}: {len(records)} records for the set's {manifest['frames']} frames; the "
+                         f"file is damaged (run slsim dataset again to rebuild it)")
+    return manifest, records
 
 
 def _in_crop(keypoint: list, crop) -> list:
