@@ -450,9 +450,11 @@ def test_plot_and_report_writers_fail_cleanly(work, tiny_set, tmp_path, monkeypa
     cases = {"budget": ["budget", work / "tiny.yaml", "--plot", "{base}/plot.png"],
              "score": ["score", tiny_set, "--plots", "{base}/plots"],
              "sweep": ["sweep", work / "tiny.yaml", "-o", "{base}/sweep", "--laser-power-w", "0.01:0.1:3",
-                       "--wavelength-nm", "660"]}
+                       "--wavelength-nm", "660"],
+             "reexpose": ["reexpose", tiny_set, "-o", "{base}/reexposed", "--laser-power-w", "0.2"],
+             "pixl budget": ["pixl", "budget", SCENES / "pixl_dense.yaml", "-o", "{base}/pixl", "--samples", "200"]}
     for name, spec in cases.items():
-        base = tmp_path / name
+        base = tmp_path / name.replace(" ", "_")
         base.mkdir()
         fault = WriteFault(base, code, 0)
         fault.install(monkeypatch)
