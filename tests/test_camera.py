@@ -107,6 +107,33 @@ def test_dark_signal_scales_with_exposure_and_temperature():
     assert dark_current_e_per_s(50.0, 26.3, 20.0, 6.3) == pytest.approx(100.0)
 
 
+@pytest.mark.parametrize("delta_c, factor", [(6.3, 2.0), (-6.3, 0.5), (12.6, 4.0)])
+def test_a_sensor_off_its_dark_reference_temperature(delta_c, factor):
+    """The shipped scenes run their sensors at the dark-current reference
+    temperature, where a swapped (T, T_ref) is invisible. PIXL's sensor
+    (2 e-/s at 10 C, doubling every 6.3 C) run 6.3 C warmer must give
+    4 e-/s, 6.3 C colder 1 e-/s, 12.6 C warmer 8 e-/s, in the detector chain
+    built from the scene and in the dark frames it exposes; moving the
+    reference instead of the sensor must go the other way."""
+    from support import with_overrides
+
+    base = load("pixl_sparse")
+    sensor = base.camera.sensor
+    assert (sensor.dark_current_e_per_s, sensor.dark_reference_temperature_c, sensor.temperature_c,
+            sensor.dark_doubling_temperature_c) == (2.0, 10.0, 10.0, 6.3)
+    warm = with_overrides(base.model_dump(), {"camera.sensor.temperature_c": 10.0 + delta_c})
+    m = DetectorModel.from_scene(warm)
+    assert m.dark_current_e_per_s == pytest.approx(2.0 * factor, rel=1e-12)
+    # The reference moved up by the same amount: the sensor is colder than it.
+    ref_up = with_overrides(base.model_dump(), {"camera.sensor.dark_reference_temperature_c": 10.0 + delta_c})
+    assert DetectorModel.from_scene(ref_up).dark_current_e_per_s == pytest.approx(2.0 / factor, rel=1e-12)
+    # The dark frame's mean charge over 10 s: Poisson, 4 standard errors.
+    m = replace(m, stages=Stages(read_noise=False, adc=False, prnu=False, hot_pixels=False))
+    mu = 2.0 * factor * 10.0
+    dark = expose(np.zeros(SHAPE), 10.0, m, np.random.default_rng(4)).electrons
+    assert abs(dark.mean() - mu) < 4 * np.sqrt(mu / N)
+
+
 # --------------------------------------------------------------------------- blooming
 # Exact spill: the limit of spilling half up, half down, over and over. A
 # run of full pixels a..b passes a unit of excess at x out of its bottom end

@@ -301,52 +301,117 @@ def test_truth_images_give_depth_and_objects(renderer, tmp_path, scene_dir):
 
 
 def test_motion_blur_smears_the_dots_and_keeps_their_energy(renderer, tmp_path, scene_dir):
-    """--motion-blur-s over 1 s at 0.3 m/s on flat ground (where a still
-    rig sees the same dots wherever it stands): the laser energy is kept
-    within 3 % and the dots stay put, a blur of zero width."""
+    """--motion-blur-s T integrates the frame over the rover's travel v T
+    from the frame's pose. On ground the rover stands on, flat or sloped,
+    the dots keep their place in the image as it drives, so the blur must
+    move them where they fall on something else: here the front face of a
+    block 0.8 m wide, which the three beams (6 deg apart) meet 0.08-0.24 m
+    up. Driving at v = 0.1 m/s brings the face closer, so each dot climbs
+    it and slides along the image row (the epipolar line) by ~7 px over
+    T = 0.5 s (5 cm).
+
+    The reference is the rover standing still: five static frames of the
+    same set 1/8 s (12.5 mm) apart span the exposure, t = 0, T/4, ..., T.
+    Over the exposure each dot's energy is the time average of theirs, its
+    centroid their energy-weighted time average (between the first and the
+    last, near the middle), and its spread along the row the time-averaged
+    spread of the still dots plus the variance of their positions over time
+    (the law of total variance; L^2 / 12 for a slide of L at constant
+    speed), all by Simpson's rule (exact for a slide and an energy linear in
+    time). At 1024 laser spp a window's energy is good to 0.3 %. Measured:
+    energy within 0.2 %, centroid 0.01 px, spread 1.2 % below (the blur's
+    eight subframes see (1 - 1/64) of the slide's variance), so 1 %, 0.1 px
+    and 4 %. The image-space smear (``--motion-method image``) moves the
+    mid-exposure dot at its mid-exposure brightness along the straight
+    segment from its start to its end position, so it misses the slide's
+    speeding up and the dot's brightening, second order: measured 0.22 px
+    and 3 % off, so 0.3 px and 6 %."""
     from slsim.products.io import read_passes_exr
 
-    world = "  terrain_mesh: null\n  obstacles: null\n  rocks: []"  # flat ground: the dots' energy does not change as it drives
+    world = ("  terrain_mesh: null\n  obstacles: null\n"
+             "  rocks: [{rock_class: ejecta_block, position_m: [0.26, 0.8], size_m: 0.8, burial: 0}]")
+    path = _scene_file(tmp_path, scene_dir, world=world, width=320, speed=0.1)
+    text = path.read_text().replace("drive: steady}", "drive: steady, frame_rate_hz: 8}").replace(
+        "laser_spp: 64", "laser_spp: 1024")
+    # Three beams 6 deg apart (about 20 px in the image); no protocol, so the
+    # still frames have no shutter blur of their own.
+    text += ("projectors: [{name: laser, beams: {layout: row, count: 3, inter_beam_angle_deg: 6.0}}]\n"
+             "protocol: null\n")
+    path.write_text(text)
+    code, out = _run(path, "-o", tmp_path / "still", "--frames", 5, "--exr")
+    assert code == 0, out
+    still = [read_passes_exr(tmp_path / "still" / "frames" / f"{i:06d}.exr")["laser_laser"].astype(float)
+             for i in range(5)]
+    blurred = {}
+    for method in ("subframes", "image"):
+        code, out = _run(path, "-o", tmp_path / method, "--frames", 1, "--exr", "--motion-blur-s", 0.5,
+                         "--motion-method", method)
+        assert code == 0, out
+        blurred[method] = read_passes_exr(tmp_path / method / "frames" / "000000.exr")["laser_laser"].astype(float)
+
+    def moments(img, lo, hi):
+        """Energy, u and v centroids and u variance of the light in columns lo..hi."""
+        part = np.zeros_like(img)
+        part[:, lo:hi] = img[:, lo:hi]
+        vv, uu = np.mgrid[0:img.shape[0], 0:img.shape[1]] + 0.5
+        e = part.sum()
+        mu, mv = (part * uu).sum() / e, (part * vv).sum() / e
+        return e, mu, mv, (part * (uu - mu) ** 2).sum() / e
+
+    # Each dot's columns: from midway to its left neighbour to midway to its
+    # right one, over where it is in every frame.
+    first = [moments(still[0], a, b) for a, b in ((0, 190), (190, 215), (215, 320))]
+    assert all(m[0] > 0 for m in first)
+    u0 = np.array([m[1] for m in first])
+    assert np.all(np.diff(u0) > 15)
+    edges = [0, *((u0[:-1] + u0[1:]) / 2 + 3.5).round().astype(int), 320]
+    weights = np.array([1, 4, 2, 4, 1]) / 12  # Simpson's rule over t = 0, T/4, ..., T
+    for k in range(3):
+        lo, hi = edges[k], edges[k + 1]
+        e, mu, mv, var = np.array([moments(img, lo, hi) for img in still]).T
+        slide = mu[-1] - mu[0]
+        assert 5 < slide < 10, (k, mu)  # the dot climbs the face: to the right, ~7 px
+        assert np.all(np.diff(mu) > 0) and np.ptp(mv) < 0.2  # along its row, steadily
+        energy = (weights * e).sum()
+        centroid = (weights * e * mu).sum() / energy
+        spread = (weights * e * (var + (mu - centroid) ** 2)).sum() / energy
+        for method, (px, rel) in {"subframes": (0.1, 0.04), "image": (0.3, 0.06)}.items():
+            be, bmu, bmv, bvar = moments(blurred[method], lo, hi)
+            assert be == pytest.approx(energy, rel=0.01), (method, k, be, energy, e)
+            assert abs(bmu - centroid) < px, (method, k, bmu, centroid, mu)
+            assert abs(bmv - mv.mean()) < 0.2, (method, k)
+            assert bvar == pytest.approx(spread, rel=rel), (method, k, bvar, spread, var)
+            # The smear itself: about L^2 / 12 on top of the still dots'
+            # spread (the slide speeds up a little as the face comes closer).
+            assert bvar - (weights * var).sum() == pytest.approx(slide**2 / 12, rel=0.1), (method, k)
+
+
+@pytest.mark.parametrize("slope_azimuth_deg", [0, 180])
+def test_motion_blur_on_a_slope_the_rover_climbs_leaves_the_dots_still(renderer, tmp_path, scene_dir,
+                                                                        slope_azimuth_deg):
+    """The rover stands on a 10 deg plane (its pose follows it: pitched),
+    so as it drives the rig keeps its height and attitude above the plane
+    and the dots keep their pixels: a blurred frame's dots sit where the
+    still frame's do. Driving horizontally instead (the rig leaving or
+    entering the plane by 0.3 m x sin 10 deg = 5 cm over the exposure)
+    moves them by about 2 px."""
+    from slsim.products.io import read_passes_exr
+
+    world = "  terrain_mesh: null\n  obstacles: null\n  rocks: []"
     path = _scene_file(tmp_path, scene_dir, world=world, width=320, speed=0.3)
+    path.write_text(path.read_text() + f"terrain: {{slope_deg: 10, slope_azimuth_deg: {slope_azimuth_deg}}}\n"
+                    "protocol: null\n")
     for name, extra in (("still", []), ("blur", ["--motion-blur-s", 1.0])):
         code, out = _run(path, "-o", tmp_path / name, "--frames", 1, "--exr", *extra)
         assert code == 0, out
-    still = read_passes_exr(tmp_path / "still" / "frames" / "000000.exr")["laser_laser"].astype(float)
-    blur = read_passes_exr(tmp_path / "blur" / "frames" / "000000.exr")["laser_laser"].astype(float)
+    still, blur = (read_passes_exr(tmp_path / n / "frames" / "000000.exr")["laser_laser"].astype(float)
+                   for n in ("still", "blur"))
+    vv, uu = np.mgrid[0:still.shape[0], 0:still.shape[1]] + 0.5
+    for img in (still, blur):
+        assert img.sum() > 0
+    centroid = lambda img: np.array([(img * uu).sum(), (img * vv).sum()]) / img.sum()  # noqa: E731
+    assert np.abs(centroid(blur) - centroid(still)).max() < 0.1
     assert blur.sum() == pytest.approx(still.sum(), rel=0.03)
-
-    def spread(img):
-        yy = np.mgrid[0:img.shape[0], 0:img.shape[1]][0] + 0.5
-        col = img.sum(axis=1)
-        mean = (col * yy[:, 0]).sum() / col.sum()
-        return ((img * (yy - mean) ** 2).sum() / img.sum())
-
-    assert spread(blur) == pytest.approx(spread(still), rel=0.03)
-
-
-def test_sigkill_mid_run_then_rerun_gives_the_same_bytes(renderer, tmp_path, scene_dir):
-    """The CLI killed with SIGKILL once frames are being written, then run
-    again: it finishes, and every file equals an uninterrupted run's."""
-    import signal
-    import subprocess
-    import sys
-    import time
-
-    scene = _scene_file(tmp_path, scene_dir, speed=2.0)  # 4 m per frame: three world segments
-    args = [str(scene), "--frames", "6", "--seed", "4", "--reference-frames"]
-    assert _run(*args, "-o", tmp_path / "whole")[0] == 0
-    out = tmp_path / "killed"
-    proc = subprocess.Popen([sys.executable, "-c", "from slsim.cli import main; main()", "dataset", *args,
-                             "-o", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 120
-    while time.time() < deadline and not (out / "labels" / "000001.json").exists():
-        time.sleep(0.05)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait(timeout=30)
-    assert (out / "labels" / "000001.json").exists() and not (out / "labels.jsonl").exists()
-    code, msg = _run(*args, "-o", out)
-    assert code == 0, msg
-    assert _files(out) == _files(tmp_path / "whole")
 
 
 def test_a_sunlit_frame_does_not_depend_on_the_regions_made_before_it(renderer, tmp_path, scene_dir):

@@ -136,13 +136,77 @@ def test_cli_refuses_bad_calibration_files_and_options(tmp_path):
 
 
 def test_cli_budget_prints_table_2_beside_slsim():
-    r = _slsim("pixl", "budget", str(ROOT / "scenes" / "pixl_dense.yaml"), "--json", "--samples", "2000",
+    """The budget's terms against first-order triangulation, typed out.
+
+    PIXL dense (scenes/_pixl.yaml): baseline b = 40 mm, f = 12 mm on 8.6 um
+    columns (f_x = 1395.35 px), aluminium 23.1e-6 /K calibrated at 20 C and
+    run at -60 C +- 10 C, lasers 832 nm drifting 0.3 nm/C over +- 10 C,
+    toed in 37.04 deg towards the camera, 3 x 5 grid 2 deg apart. The depth
+    of a laser spot is Z = b / (x - a), x = u / f_x its normalised image
+    column and a = dX/dZ of its beam, so dZ = -Z^2/b dx = Z^2/b da, at
+    Z = stand-off + 23 mm (pinhole behind the tip):
+
+    * thermal: a baseline b' = b (1 + alpha dT) read with b gives
+      Z (b / b' - 1) ~ -Z alpha dT: mean Z alpha 80 K, sigma Z alpha 10 K;
+    * calibration: 15.85 um at every stand-off;
+    * centroiding: Z^2 / (f_x b) x 0.29 px;
+    * wavelength: Z^2 / b |da/dlambda| 3 nm, for the corner beam whose a a
+      drift turns most (orders (-2, -1): sin = m lambda / Lambda, then the
+      toe-in);
+    * gravity: 0.1 mm / 3 at the nominal 53 mm, growing as Z^2 (a pointing
+      error, like the wavelength's);
+    * total: the draws are independent, so the sigmas add in quadrature and
+      the mean is the thermal one.
+
+    20000 draws: a sample sigma is good to 1/sqrt(2n) = 0.5 %, 2 % at 4
+    standard errors, and the first-order forms are good to 0.5 % here
+    (their neglected terms: (alpha dT)^2, the image row's slight pull on the
+    3-D closest point), hence 2.5 %; a mean's standard error is sigma /
+    sqrt(n)."""
+    n = 20000
+    r = _slsim("pixl", "budget", str(ROOT / "scenes" / "pixl_dense.yaml"), "--json", "--samples", str(n),
                cwd=ROOT)
     assert r.returncode == 0, r.stderr
     data = json.loads(r.stdout)
+    # Seed 001 Table 2 as printed beside slsim, 3 sigma [mm].
+    assert data["table_2_mm"] == pytest.approx({"thermal": 0.4, "calibration": 0.3, "centroiding": 0.4,
+                                                "wavelength": 0.2, "gravity": 0.1})
     assert data["table_2_total_mm"] == 0.7
     assert {row["standoff_mm"] for row in data["standoffs"]} == {20.0, 30.0, 40.0}
-    assert all(math.isfinite(row["total"]["three_sigma_mm"]) for row in data["standoffs"])
+
+    b, alpha, fx = 0.040, 23.1e-6, 12e-3 / 8.6e-6
+    s2, toe = math.sin(math.radians(2.0)), math.radians(37.04)
+
+    def slope(mx, my, lam_nm):
+        u, v = mx * s2 * lam_nm / 832, my * s2 * lam_nm / 832
+        w = math.sqrt(1 - u * u - v * v)
+        return (u * math.cos(toe) - w * math.sin(toe)) / (u * math.sin(toe) + w * math.cos(toe))
+
+    da_dlam = max(abs(slope(mx, my, 832.001) - slope(mx, my, 831.999)) / 0.002
+                  for mx in (-2, 2) for my in (-1, 1))
+    rel = 0.025
+    for row in data["standoffs"]:
+        z = row["standoff_mm"] * 1e-3 + 0.023
+        expected_sigma_mm = {"thermal": z * alpha * 10.0 * 1e3, "calibration": 15.85e-3,
+                             "centroiding": z * z / (fx * b) * 0.29 * 1e3,
+                             "wavelength": z * z / b * da_dlam * 3.0 * 1e3,
+                             "gravity": 0.1 / 3 * (z / 0.053) ** 2}
+        terms = row["terms"]
+        for term, sigma in expected_sigma_mm.items():
+            t = terms[term]
+            assert t["sigma_mm"] == pytest.approx(sigma, rel=rel), (row["standoff_mm"], term)
+            mean = z * alpha * 80.0 * 1e3 if term == "thermal" else 0.0
+            assert abs(t["mean_mm"] - mean) < 4 * sigma / math.sqrt(n) + 0.005 * mean, (row["standoff_mm"], term)
+            assert t["three_sigma_mm"] == pytest.approx(abs(t["mean_mm"]) + 3 * t["sigma_mm"], rel=1e-9)
+        total = row["total"]
+        assert total["sigma_mm"] == pytest.approx(math.sqrt(sum(v**2 for v in expected_sigma_mm.values())), rel=rel)
+        assert total["mean_mm"] == pytest.approx(z * alpha * 80.0 * 1e3, rel=0.02)
+    # At the nominal 30 mm stand-off (typed from the forms above): thermal
+    # 0.053 x 23.1e-6 x (80 + 3 x 10) = 0.1347 mm, centroiding 3 x 14.6 um.
+    nominal = next(row for row in data["standoffs"] if row["standoff_mm"] == 30.0)["terms"]
+    assert nominal["thermal"]["three_sigma_mm"] == pytest.approx(0.1347, rel=0.01)
+    assert nominal["centroiding"]["three_sigma_mm"] == pytest.approx(0.0438, rel=0.025)
+    assert nominal["gravity"]["three_sigma_mm"] == pytest.approx(0.1, rel=0.025)
 
 
 @pytest.mark.slow

@@ -278,8 +278,20 @@ def test_image_space_blur_under_strong_distortion(renderer, scene_kit):
 # --------------------------------------------------------------------------- dot truth (issue 8, first step)
 def test_truth_on_flat_ground_is_its_own_reference(renderer, scene_kit):
     """On the flat reference ground every dot is seen, at its expected
-    position, at height 0, on the terrain, and its camera range is the
-    distance from the camera to the hit point."""
+    position, at height 0, on the terrain; where it lands, its camera range
+    and its pixel follow from the rig's geometry, typed out here.
+
+    bumper: baseline b = 0.26 m, pitch theta = 28 deg, slant range r = 1.2 m,
+    so the camera sits h = r cos(theta) above the ground. Beam m (m = -5..5)
+    leaves the grating at sin(phi_m) = m sin(1.522 deg) in the camera's
+    x-z plane from the projector, b along camera +x. Its component along the
+    optical axis is cos(phi_m), and the axis falls h over r, so it meets the
+    ground after r / cos(phi_m), at
+    x = b + r tan(phi_m), y = r sin(theta); seen from the camera that point
+    is r along the optical axis and b + r tan(phi_m) across it, so its range
+    is sqrt(r^2 + (b + r tan phi_m)^2) = h / sin(depression), and it images on
+    the centre row, u = W/2 + (f/p)(b/r + tan phi_m) (f = 3.5 mm,
+    p = 4.65 um, W = 1292, H = 964)."""
     from slsim.render.raycast import cast_dots
 
     scene = scene_kit.variant("bumper_night_1p2m")
@@ -288,7 +300,26 @@ def test_truth_on_flat_ground_is_its_own_reference(renderer, scene_kit):
     assert list(d.visibility) == ["seen"] * 11 and set(d.surface) == {"terrain"}
     np.testing.assert_allclose(d.expected_uv, d.pixel_uv, atol=1e-4)
     np.testing.assert_allclose(d.height_m, 0.0, atol=1e-6)
-    np.testing.assert_allclose(d.camera_range_m, np.linalg.norm(d.hit_m - rs.pose.camera_position_m, axis=1))
+
+    b, theta, r = 0.26, math.radians(28.0), 1.2
+    h = r * math.cos(theta)
+    m = np.arange(-5, 6)
+    phi = np.arcsin(m * math.sin(math.radians(1.522)))
+    across = b + r * np.tan(phi)
+    hits = np.column_stack([across, np.full(11, r * math.sin(theta)), np.zeros(11)])
+    np.testing.assert_allclose(d.hit_m, hits, rtol=0, atol=2e-6)
+    # The central beam: sqrt(1.2^2 + 0.26^2) = 1.22784 m.
+    assert d.camera_range_m[5] == pytest.approx(1.227843, abs=1e-6)
+    np.testing.assert_allclose(d.camera_range_m, np.sqrt(r**2 + across**2), rtol=1e-6)
+    # The same range from the depression angle of the line of sight below the
+    # horizontal: its horizontal run is sqrt(across^2 + (r sin theta)^2).
+    depression = np.arctan2(h, np.hypot(across, r * math.sin(theta)))
+    np.testing.assert_allclose(d.camera_range_m, h / np.sin(depression), rtol=1e-6)
+    f_px = 3.5e-3 / 4.65e-6
+    np.testing.assert_allclose(d.pixel_uv[:, 0], 1292 / 2 + f_px * across / r, rtol=0, atol=1e-3)
+    np.testing.assert_allclose(d.pixel_uv[:, 1], 964 / 2, rtol=0, atol=1e-3)
+    # 20 px neutral spacing of seed 000 Sec V at the centre: tan(1.522 deg) f / p.
+    assert d.pixel_uv[6, 0] - d.pixel_uv[5, 0] == pytest.approx(20.0, abs=0.05)
 
 
 def test_truth_names_the_rock_a_beam_hits_and_its_height(renderer, scene_kit):

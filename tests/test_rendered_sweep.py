@@ -152,17 +152,37 @@ def test_refolded_ambient_passes_match_passes_rendered_at_the_new_line(renderer,
 
 @pytest.fixture(scope="module")
 def small_sweep(scene_kit):
+    """The sweep, its frames' records, and what each frame's exposure was
+    given (watched, not changed): per frame and line, the detector's rows,
+    their laser-off and laser-per-watt rates [e-/s] and the shutter; per
+    grid point, the truth dots scored."""
     pytest.importorskip("mitsuba")
+    import slsim.pipeline.rendered_sweep as rendered_sweep
     from slsim.pipeline.rendered_sweep import RenderedSweep, RenderedSweepRequest
+
+    inputs = {"exposures": [], "truth": []}
+    frame_sweep, frame_record = rendered_sweep.FrameSweep, rendered_sweep.frame_record
+
+    class Watched(frame_sweep):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            inputs["exposures"].append((self.rows, self.ambient.copy(), self.laser_per_w.copy(), self.exposure_s))
+
+    def watched_record(detection, truth_px, *args):
+        inputs["truth"].append(np.array(truth_px, float).reshape(-1, 2))
+        return frame_record(detection, truth_px, *args)
 
     # Incoherent dots, diffraction-limited: Eq. 1 and the closed form know no speckle and no lens blur.
     scene = _small(scene_kit, **{"camera.speckle": None, "camera.psf.aberration_sigma_um": 0.0})
     grid = SweepGrid((0.01, 0.03, 0.1), (660.0, 760.0))
     sweep = RenderedSweep(scene, grid, RenderedSweepRequest(frames=2, seed=4))
-    records = [sweep.score_frame(i) for i in range(2)]
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(rendered_sweep, "FrameSweep", Watched)
+        mp.setattr(rendered_sweep, "frame_record", watched_record)
+        records = [sweep.score_frame(i) for i in range(2)]
     for r in records:
         sweep.add(r)
-    return scene, grid, sweep, records
+    return scene, grid, sweep, records, inputs
 
 
 def _peak_pixel_fraction(dx_px: float, dy_px: float, wx_px: float, wy_px: float, lam_n_px: float,
@@ -206,7 +226,7 @@ def test_rendered_contrast_is_linear_in_power_and_near_eq_1(small_sweep):
     from slsim.pipeline.traverse import posed_rig
     from slsim.render.raycast import cast_all_dots
 
-    scene, grid, sweep, _ = small_sweep
+    scene, grid, sweep, _, _ = small_sweep
     th = math.radians(scene.rig.pitch_deg)
     cam = np.array([0.0, 0.0, 1.2 * math.cos(th)])
     los = cam - np.array([0.26, 1.2 * math.sin(th), 0.0])
@@ -248,10 +268,60 @@ def test_rendered_contrast_is_linear_in_power_and_near_eq_1(small_sweep):
 @pytest.mark.render
 @pytest.mark.slow
 def test_more_power_finds_more_dots(small_sweep):
-    scene, grid, sweep, records = small_sweep
+    """The day detector keeps the frame as it is (``background: single``):
+    a pixel counts when its DN passes 50, a dot when two of its pixels do.
+    A pixel's mean DN is K t (A + P L): A the laser-off rate, L the laser's
+    rate per watt, t the frame's shutter (one for every power), K the
+    full-scale gain 255 DN / 1e4 e- (no offset, PRNU or DSNU in the bumper
+    scene). The dots each power should find are the detector's dots on
+    that mean frame, worked out here from the rates the frame was exposed
+    with; the noisy frames may differ by a dot per frame and point (shot
+    noise at 50 DN is sqrt(50 / K) = 44 e-, 1.1 DN: only pixels within a
+    few DN of the threshold can flip).
+
+    Measured: the mean frames find 5, 8, 13 of the 22 dots at 10, 30, 100 mW
+    at 660 nm and 4, 5, 13 at 760 nm. The first frame's dots sit on about
+    35-45 DN of sunlit gravel, so 10 mW (+5-10 DN) lifts few of them over
+    50 and 100 mW (+40-50 DN) nearly all; the second frame's brighter
+    ground passes 50 DN around its dots at every power and merges them
+    with it, so few are found there at any power. Common random numbers
+    and a laser linear in power make each frame's finds grow with the
+    power."""
+    from slsim.perception import detect
+    from slsim.scoring.dots import match_dots
+
+    scene, grid, sweep, records, inputs = small_sweep
+    powers, lines = grid.powers_w, grid.wavelengths_nm
+    assert powers == (0.01, 0.03, 0.1)
+    cal, gain = sweep.calibration, 255 / 1e4
+    predicted = {key: 0 for key in sweep.scores}
+    for i, frame_records in enumerate(records):
+        for k, lam in enumerate(lines):
+            (y0, y1), ambient, laser_per_w, shutter_s = inputs["exposures"][i * len(lines) + k]
+            found = []
+            for j, p in enumerate(powers):
+                point = k * len(powers) + j
+                truth = inputs["truth"][i * len(records[0]) + point]
+                mean = np.zeros((cal.height_px, cal.width_px), np.uint16)
+                charge = np.minimum(shutter_s * (ambient + p * laser_per_w), 1e4)  # the full well
+                mean[y0:y1] = np.clip(np.rint(gain * charge), 0, 255)
+                expected = len(match_dots(detect(mean, cal, None, sweep.request.detector).dots_px, truth)[0])
+                predicted[(lam, p)] += expected
+                got = frame_records[point]["matched"]
+                assert abs(got - expected) <= 1, (i, lam, p, got, expected)
+                found.append(got)
+            assert found == sorted(found), (i, lam, found)
     rows = sweep.scores
-    assert rows[(660.0, 0.1)].matched >= rows[(660.0, 0.01)].matched
-    assert rows[(660.0, 0.1)].matched > 0
+    for lam in lines:
+        low, mid, high = (rows[(lam, p)] for p in powers)
+        assert low.truth == high.truth == 22
+        # Strictly more at each step, as the mean frames predict.
+        assert predicted[(lam, 0.01)] < predicted[(lam, 0.03)] < predicted[(lam, 0.1)]
+        assert low.matched < mid.matched < high.matched, (lam, low.matched, mid.matched, high.matched)
+        # 10 mW finds well under half of what 100 mW finds: the predicted
+        # margin (8 or 9 dots of 22), less a dot per frame for the noise.
+        assert high.matched - low.matched >= predicted[(lam, 0.1)] - predicted[(lam, 0.01)] - 2
+        assert low.matched / low.truth < 0.5 * high.matched / high.truth
 
 
 def test_each_powers_frame_is_the_whole_frames_exposure_and_shares_its_noise():
@@ -298,7 +368,7 @@ def test_each_powers_frame_is_the_whole_frames_exposure_and_shares_its_noise():
 def test_a_rendered_sweep_is_the_same_bytes_twice(small_sweep):
     from slsim.pipeline.rendered_sweep import RenderedSweep
 
-    scene, grid, sweep, records = small_sweep
+    scene, grid, sweep, records, _ = small_sweep
     again = RenderedSweep(scene, grid, sweep.request).score_frame(1)
     assert json.dumps(again) == json.dumps(records[1])
 
@@ -351,23 +421,71 @@ def test_cli_rendered_sweep_writes_scores_and_resumes_from_its_frames(tmp_path, 
 
 def test_the_sun_models_side_by_side_differ_only_in_their_sun():
     """``--suns lunar,terrestrial``: the same rig under an airless Sun and
-    under a clear sky, at the scene's elevation; the atmosphere takes more
-    of the beam than its sky gives back, so the Sun light at the dot is
-    less on Earth at every line."""
+    under a clear sky, at the scene's elevation. Everything the laser alone
+    sets is the same bytes under both; the Sun rate goes as the light the
+    two models put on the ground, worked out here from the spectra
+    themselves (pvlib's ASTM G173 extraterrestrial table and its SPECTRL2,
+    called with the model's clear sky: 1013.25 hPa, 1.42 cm of water,
+    0.344 atm-cm of ozone, turbidity 0.084 at 500 nm, ground albedo 0.2,
+    day 172), over the camera's band. On flat ground under a Sun 50 deg
+    high, a Lambertian ground of albedo a(l) sends a(l) / pi of the
+    irradiance E(l) on it: airless E = E_0 sin 50; clear sky E = DNI sin 50
+    + DHI (the whole sky dome is seen). So the terrestrial / lunar rate is
+    int w (DNI sin 50 + DHI) / int w E_0 sin 50, with w = l QE T_lens F a (the
+    photo-electrons per joule, the filter F tracking the line). The sweep
+    integrates on its own 0.5 nm grid, this test on 0.2 nm: 1e-4 (measured
+    2e-6)."""
+    import pandas as pd
+    import pvlib
+
     from slsim.design.sweep import analytic_sweep, sun_variant
+    from slsim.spectral import resolve_curve
 
     scene = load("bumper_day_1p2m")
     lunar, earth = sun_variant(scene, "lunar"), sun_variant(scene, "terrestrial")
     assert lunar.environment.body == "moon" and earth.environment.sun.spectrum == "spectrl2"
     assert lunar.environment.sun.elevation_deg == earth.environment.sun.elevation_deg == 50
-    rows = analytic_sweep(scene, SweepGrid((0.05,), (450.0, 900.0), filter_mode="track"),
-                          suns=("lunar", "terrestrial"))
-    sun = {(r["sun"], r["wavelength_nm"]): r["sun_rate_e_per_s"] for r in rows}
-    for lam in (450.0, 900.0):
-        assert 0.5 * sun[("lunar", lam)] < sun[("terrestrial", lam)] < sun[("lunar", lam)]
+    lines = (450.0, 660.0, 900.0)
+    rows = analytic_sweep(scene, SweepGrid((0.01, 0.05), lines, filter_mode="track"), suns=("lunar", "terrestrial"))
+    assert len(rows) == 12
+    by = {(r["sun"], r["wavelength_nm"], r["laser_power_w"]): r for r in rows}
+
+    wl = np.arange(300.0, 1200.0 + 0.1, 0.2)
+    e0 = pvlib.spectrum.get_reference_spectra()["extraterrestrial"]
+    e0 = np.interp(wl, e0.index.to_numpy(float), e0.to_numpy(float), left=0.0, right=0.0)
+    sky = pvlib.spectrum.spectrl2(apparent_zenith=40.0, aoi=40.0, surface_tilt=0.0, ground_albedo=0.2,
+                                  surface_pressure=101325.0,
+                                  relative_airmass=pvlib.atmosphere.get_relative_airmass(40.0),
+                                  precipitable_water=1.42, ozone=0.344, aerosol_turbidity_500nm=0.084,
+                                  dayofyear=172)
+    sky_wl = np.asarray(sky["wavelength"], float)
+    dni, dhi = (np.interp(wl, sky_wl, np.ravel(sky[k]), left=0.0, right=0.0) for k in ("dni", "dhi"))
+    filt = pd.read_csv(ROOT / "spectra" / "filter_bumper_660nm.csv", comment="#")
+    f_wl, f_t = filt.iloc[:, 0].to_numpy(float), filt.iloc[:, 1].to_numpy(float)
+    common = wl * resolve_curve("qe_icx267")(wl) * resolve_curve("lens_multicoated")(wl) \
+        * resolve_curve("terrain_pea_gravel")(wl)
+    cos_i = math.sin(math.radians(50.0))
+    for lam in lines:
+        w = common * np.interp(wl - (lam - 660.0), f_wl, f_t, left=0.0, right=0.0)
+        predicted = np.trapezoid(w * (dni * cos_i + dhi), wl) / np.trapezoid(w * e0 * cos_i, wl)
+        for p in (0.01, 0.05):
+            moon, home = by[("lunar", lam, p)], by[("terrestrial", lam, p)]
+            # The laser alone: the same numbers.
+            for key in ("laser_rate_e_per_s", "range_m", "threshold"):
+                assert home[key] == moon[key], (lam, p, key)
+            assert moon["laser_rate_e_per_s"] > 0
+            # The Sun: the spectra's ratio.
+            ratio = home["sun_rate_e_per_s"] / moon["sun_rate_e_per_s"]
+            assert ratio == pytest.approx(predicted, rel=1e-4), (lam, ratio, predicted)
+            # And what follows from the two: C - 1 = laser / Sun, P_t = (C_t - 1) Sun / (laser per W).
+            for r in (moon, home):
+                assert r["contrast_ratio"] - 1 == pytest.approx(r["laser_rate_e_per_s"] / r["sun_rate_e_per_s"],
+                                                                rel=1e-12)
+            assert home["power_for_threshold_w"] / moon["power_for_threshold_w"] == pytest.approx(ratio, rel=1e-12)
+        # The atmosphere takes more of the beam than its sky gives back, most in the blue.
+        assert 0.5 < predicted < 1.0
     with pytest.raises(ValueError, match="no Sun"):
         sun_variant(load("bumper_night_1p2m"), "lunar")
-    assert ROOT.is_dir()
 
 
 @pytest.mark.render

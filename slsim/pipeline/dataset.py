@@ -217,7 +217,8 @@ class FrameMaker:
             return dots_on_obstacles(*cast_beams(self.rs, p), self.rs.world, h)
 
         mine = at(pose)
-        moved = [at(translated_pose(pose, s * TRANSITION_M, rover.heading_deg)).hazard for s in (-1.0, 1.0)]
+        moved = [at(translated_pose(pose, s * TRANSITION_M, rover.heading_deg, rover.pitch_deg)).hazard
+                 for s in (-1.0, 1.0)]
         return mine, any(m != mine.hazard for m in moved)
 
     def _motion(self, index: int, rover: RoverPose) -> tuple[float, float]:
@@ -232,7 +233,7 @@ class FrameMaker:
         (speed, direction), blur = self._motion(index, rover), self.request.motion_blur_s
         if blur and speed > 0:
             return motion_blurred_passes(self.rs, blur, speed, self.request.motion_method, render_seed,
-                                         heading_deg=direction, ground_plane=plane)
+                                         heading_deg=direction, ground_plane=plane, pitch_deg=rover.pitch_deg)
         return render_passes(self.rs, seed=render_seed, ground_plane=plane)
 
     def _mid_exposure_truth(self, index: int, rover: RoverPose) -> tuple[dict, dict]:
@@ -245,7 +246,7 @@ class FrameMaker:
             return self.truth_images()
         start = self.rs.pose
         try:
-            self.rs.set_pose(translated_pose(start, speed * blur / 2, direction))
+            self.rs.set_pose(translated_pose(start, speed * blur / 2, direction, rover.pitch_deg))
             return self.truth_images()
         finally:
             self.rs.set_pose(start)

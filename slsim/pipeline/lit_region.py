@@ -77,7 +77,7 @@ def frame_polygon(scene: Scene, body_pose, rover: RoverPose, drive_m: float, ste
     from slsim.rig import intersect_plane, terrain_plane
 
     pose = posed_rig(body_pose, rover)
-    poses = [pose] + ([translated_pose(pose, drive_m, rover.heading_deg)] if drive_m else [])
+    poses = [pose] + ([translated_pose(pose, drive_m, rover.heading_deg, rover.pitch_deg)] if drive_m else [])
     point, normal = terrain_plane(scene)
     floor = point - np.array([0.0, 0.0, FLOOR_DEPTH_M])
     points, margin = [frame_swath(scene, body_pose, rover, step_m)[:, :2]], MARGIN_M

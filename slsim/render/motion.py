@@ -31,20 +31,25 @@ from slsim.render.psf import ownership_masks
 from slsim.rig import RigPose, central_ground_point, intersect_plane
 
 
-def translated_pose(pose: RigPose, displacement_m: float, heading_deg: float = 0.0) -> RigPose:
+def translated_pose(pose: RigPose, displacement_m: float, heading_deg: float = 0.0,
+                    pitch_deg: float = 0.0) -> RigPose:
     """The rig moved ``displacement_m`` along the rover's direction of travel,
     ``heading_deg`` counter-clockwise from the rover frame's +y seen from
-    above (0: straight ahead). The rig's own ``yaw_deg`` is how it is
-    mounted on the rover and does not change where the rover drives."""
-    a = np.radians(heading_deg)
-    d = displacement_m * np.array([-np.sin(a), np.cos(a), 0.0])
+    above (0: straight ahead), climbing at the rover's ``pitch_deg`` (nose
+    up positive, :class:`~slsim.pipeline.traverse.RoverPose`'s convention):
+    the wheels follow the ground, so on a slope the rig keeps its height
+    above it. The rig's own ``yaw_deg`` is how it is mounted on the rover
+    and does not change where the rover drives."""
+    a, p = np.radians(heading_deg), np.radians(pitch_deg)
+    d = displacement_m * np.array([-np.sin(a) * np.cos(p), np.cos(a) * np.cos(p), np.sin(p)])
     return replace(pose, camera_position_m=pose.camera_position_m + d,
                    projector_position_m=pose.projector_position_m + d)
 
 
 def render_subframes(rs: RenderScene, exposure_s: float, speed_m_per_s: float, subframes: int = 8,
                      seed: int = 0, quality: str | None = None, spp: int | None = None,
-                     heading_deg: float = 0.0, ground_plane=None) -> Passes:
+                     heading_deg: float = 0.0, ground_plane=None,
+                     pitch_deg: float = 0.0) -> Passes:
     """Passes integrated over the exposure by sub-frame rendering, the
     exposure starting at ``rs``'s current pose and the rover driving along
     ``heading_deg`` (see :func:`translated_pose`); ``ground_plane`` as in
@@ -53,20 +58,21 @@ def render_subframes(rs: RenderScene, exposure_s: float, speed_m_per_s: float, s
     total: dict[str, np.ndarray] = {}
     try:
         for k in range(subframes):
-            rs.set_pose(translated_pose(start, speed_m_per_s * exposure_s * (k + 0.5) / subframes, heading_deg))
+            rs.set_pose(translated_pose(start, speed_m_per_s * exposure_s * (k + 0.5) / subframes, heading_deg,
+                                        pitch_deg))
             p = render_passes(rs, spp=spp, seed=seed * 997 + k, quality=quality, ground_plane=ground_plane)
             for name, img in p.images.items():
                 total[name] = total.get(name, 0.0) + img.astype(np.float64) / subframes
     finally:
         rs.set_pose(start)
-    rs.set_pose(translated_pose(start, speed_m_per_s * exposure_s / 2, heading_deg))
+    rs.set_pose(translated_pose(start, speed_m_per_s * exposure_s / 2, heading_deg, pitch_deg))
     dots = cast_all_dots(rs, ground_plane)  # at mid-exposure
     rs.set_pose(start)
     return Passes({k: v.astype(np.float32) for k, v in total.items()}, dots)
 
 
 def ground_flow_px(rs: RenderScene, displacement_m: float, heading_deg: float = 0.0,
-                   ground_plane=None) -> np.ndarray:
+                   ground_plane=None, pitch_deg: float = 0.0) -> np.ndarray:
     """Image motion (du, dv) over the exposure of the ground-plane point seen
     at each pixel centre from the current (mid-exposure) pose, when the rig
     moves ``displacement_m`` along ``heading_deg``, centred on
@@ -77,8 +83,8 @@ def ground_flow_px(rs: RenderScene, displacement_m: float, heading_deg: float = 
     d = rs.crop.of(camera.pixel_rays()).reshape(-1, 3) @ rs.pose.camera_to_rover.T  # the rendered pixels
     pts = intersect_plane(rs.pose.camera_position_m, d, p0, normal)
     px = lambda pose: camera.project(pose.to_camera(pts))  # noqa: E731
-    flow = (px(translated_pose(rs.pose, displacement_m / 2, heading_deg))
-            - px(translated_pose(rs.pose, -displacement_m / 2, heading_deg)))
+    flow = (px(translated_pose(rs.pose, displacement_m / 2, heading_deg, pitch_deg))
+            - px(translated_pose(rs.pose, -displacement_m / 2, heading_deg, pitch_deg)))
     return np.nan_to_num(flow).reshape(*rs.crop.shape, 2)
 
 
@@ -107,19 +113,20 @@ def _crop_dot_tiles(rs: RenderScene, name: str, image: np.ndarray, dots) -> list
 
 
 def smear_image_space(rs: RenderScene, passes: Passes, exposure_s: float, speed_m_per_s: float,
-                      steps: int = 16, heading_deg: float = 0.0, ground_plane=None) -> Passes:
+                      steps: int = 16, heading_deg: float = 0.0, ground_plane=None,
+                      pitch_deg: float = 0.0) -> Passes:
     """Blur pinhole passes (``render_passes(..., distort=False)``) rendered
     at ``rs``'s current pose, taken as mid-exposure (see module doc); the
     lens distortion is applied after the smear, as the optics would. The
     rover drives along ``heading_deg`` over ``ground_plane`` (default: the
     scene's terrain plane)."""
     disp = speed_m_per_s * exposure_s
-    flow_ground = ground_flow_px(rs, disp, heading_deg, ground_plane)
+    flow_ground = ground_flow_px(rs, disp, heading_deg, ground_plane, pitch_deg)
     mid = rs.pose
     try:
-        rs.set_pose(translated_pose(mid, -disp / 2, heading_deg))
+        rs.set_pose(translated_pose(mid, -disp / 2, heading_deg, pitch_deg))
         start_dots = cast_all_dots(rs, ground_plane)
-        rs.set_pose(translated_pose(mid, disp / 2, heading_deg))
+        rs.set_pose(translated_pose(mid, disp / 2, heading_deg, pitch_deg))
         end_dots = cast_all_dots(rs, ground_plane)
     finally:
         rs.set_pose(mid)
@@ -147,19 +154,21 @@ def smear_image_space(rs: RenderScene, passes: Passes, exposure_s: float, speed_
 
 def motion_blurred_passes(rs: RenderScene, exposure_s: float, speed_m_per_s: float, method: str = "subframes",
                           seed: int = 0, subframes: int = 8, quality: str | None = None, spp: int | None = None,
-                          heading_deg: float = 0.0, ground_plane=None) -> Passes:
+                          heading_deg: float = 0.0, ground_plane=None,
+                          pitch_deg: float = 0.0) -> Passes:
     """Passes of an exposure of ``exposure_s`` starting at ``rs``'s pose while
-    the rover drives at ``speed_m_per_s`` along ``heading_deg``, by
+    the rover drives at ``speed_m_per_s`` along ``heading_deg`` (climbing at
+    ``pitch_deg``: :func:`translated_pose`), by
     ``method`` ``subframes`` (exact) or ``image`` (the smear; module doc);
     ``rs`` keeps its pose."""
     if method == "subframes":
         return render_subframes(rs, exposure_s, speed_m_per_s, subframes, seed, quality, spp, heading_deg,
-                                ground_plane)
+                                ground_plane, pitch_deg)
     start = rs.pose
     try:
-        rs.set_pose(translated_pose(start, speed_m_per_s * exposure_s / 2, heading_deg))
+        rs.set_pose(translated_pose(start, speed_m_per_s * exposure_s / 2, heading_deg, pitch_deg))
         pinhole = render_passes(rs, spp=spp, seed=seed, quality=quality, distort=False, ground_plane=ground_plane)
         return smear_image_space(rs, pinhole, exposure_s, speed_m_per_s, heading_deg=heading_deg,
-                                 ground_plane=ground_plane)
+                                 ground_plane=ground_plane, pitch_deg=pitch_deg)
     finally:
         rs.set_pose(start)
