@@ -7,7 +7,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.slsim-installed
 PYTHON ?= python3
 
-.PHONY: setup llvm demo test bench spectra clean
+.PHONY: setup llvm demo test test-quick docs bench spectra clean
 
 setup: llvm $(STAMP)
 
@@ -42,6 +42,21 @@ demo: setup
 test: setup
 	$(PY) -m pytest -q
 
+# The development loop: the suite without the slow, rendering-heavy tests.
+test-quick: setup
+	$(PY) -m pytest -q -m "not slow and not render"
+
+# The documentation site (site/), strict: a broken link, a missing page or
+# reference, or a docstring the API pages cannot parse fails the build.
+DOCS_STAMP := $(VENV)/.slsim-docs-installed
+$(DOCS_STAMP): pyproject.toml | $(STAMP)
+	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[test,docs]'
+	@touch $@
+
+docs: setup $(DOCS_STAMP)
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --quiet
+	@echo "docs: site/index.html"
+
 bench: setup
 	$(PY) -m benchmarks
 
@@ -50,4 +65,4 @@ spectra: setup
 	$(PY) -m slsim.spectral.modelled spectra
 
 clean:
-	rm -rf $(VENV) .pytest_cache build *.egg-info
+	rm -rf $(VENV) .pytest_cache build *.egg-info site .cache

@@ -212,10 +212,11 @@ def test_slsim_detect_on_a_constructed_frame(tmp_path, scene_dir):
     assert result.exit_code == 2 and "not a readable image" in result.output
 
 
-def test_the_harness_interface_is_documented_in_the_readme(scene_kit):
-    readme = (scene_kit.root / "README.md").read_text()
-    for needle in ("--detector-cmd", "{calibration}", "def test_", "slsim score", "slsim fig13"):
-        assert needle in readme, needle
+def test_the_harness_interface_is_documented(scene_kit):
+    page = (scene_kit.root / "docs" / "commands" / "score.md").read_text()
+    for needle in ("--detector-cmd", "{calibration}", "def test_", "slsim score", "--detector-timeout-s"):
+        assert needle in page, needle
+    assert "slsim fig13" in (scene_kit.root / "docs" / "commands" / "fig13.md").read_text()
 
 
 @pytest.mark.render

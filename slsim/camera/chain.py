@@ -38,7 +38,7 @@ class DetectorModel:
 
     @property
     def quantisation_noise_e(self) -> float:
-        """Quantisation noise of one code step 1/K, 1 / (K sqrt 12) [e-] [EMVA1288]."""
+        """Quantisation noise of one code step 1/K: 1 / (K sqrt 12) electrons [EMVA1288]."""
         return quantisation_noise_e(self.gain_dn_per_e)
 
     @classmethod
