@@ -578,3 +578,22 @@ def test_a_deep_hole_or_ambient_light_builds_the_whole_region(renderer, tmp_path
     day = load_scene(_scene_file(tmp_path, scene_dir, base="bumper_day_1p2m"))
     assert beams_only(night, truth_images=False)
     assert not beams_only(night, truth_images=True) and not beams_only(day, truth_images=False)
+
+
+def test_world_seed_changes_the_world_and_seed_only_the_noise(renderer, tmp_path, scene_dir):
+    """--seed keeps the terrain and poses (the scene's world.seed);
+    --world-seed replaces world.seed: another ground under the same rig."""
+    scene = _scene_file(tmp_path, scene_dir)
+    runs = {"a": ["--seed", 1], "b": ["--seed", 2], "c": ["--seed", 1, "--world-seed", 9]}
+    for name, extra in runs.items():
+        code, out = _run(scene, "-o", tmp_path / name, "--frames", 2, *extra)
+        assert code == 0, out
+    records = {n: [json.loads(line) for line in (tmp_path / n / "labels.jsonl").read_text().splitlines()]
+               for n in runs}
+    hits = {n: [b["hit_m"] for r in recs for b in r["dots"]["laser_laser"]["beams"]] for n, recs in records.items()}
+    assert hits["a"] == hits["b"]  # same ground, same poses
+    assert hits["a"] != hits["c"]  # another terrain under the dots
+    ident = json.loads((tmp_path / "c" / "dataset.json").read_text())["identity"]
+    assert ident["scene"]["world"]["seed"] == 9
+    code, out = _run(scene, "-o", tmp_path / "d", "--frames", 2, "--world-seed", -1)
+    assert code == 2 and "--world-seed: must be >= 0" in out

@@ -4,6 +4,7 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -55,6 +56,10 @@ def test_render_writes_three_files_with_documented_channels(tmp_path, scene_dir,
     assert set(passes) == set(record["passes"]) == {"sun", "sky", "laser_laser"}
     assert all(v.dtype == np.float32 and v.shape == (120, 160) for v in passes.values())
     assert record["variant"] == renderer and record["versions"]["mitsuba"].startswith("3.9")
+    head = subprocess.run(["git", "-C", str(Path(__file__).resolve().parents[1]), "rev-parse", "HEAD"],
+                          capture_output=True, text=True)
+    if head.returncode == 0:  # a git checkout: its revision is recorded
+        assert record["versions"]["git"].split("+")[0] == head.stdout.strip()
     assert record["scene"]["camera"]["sensor"]["width_px"] == 160
     assert sum(record["dots"]["laser_laser"]["visible"]) >= 9
     # Same seed, same bytes; another seed, other noise.

@@ -265,3 +265,20 @@ def test_fig13_renders_scores_and_prints_the_table_beside_the_papers(tmp_path, s
     assert frame.stat().st_mtime_ns == stamp  # not made again
     result = CliRunner().invoke(app, args[:-3] + ["no_such_scene", "--scenes", str(scenes)])
     assert result.exit_code == 2 and "no scene file" in result.output
+
+
+def test_a_detector_named_by_its_file(tmp_path):
+    """--detector path/file.py:function loads the file (which may import
+    its neighbours); a missing file or function is one clear error."""
+    from slsim.scoring.harness import load_detector
+
+    (tmp_path / "helper.py").write_text("VERDICT = {'hazard': True, 'dots': []}\n")
+    (tmp_path / "mine.py").write_text("from helper import VERDICT\n\ndef detect(frame, reference, calibration):\n"
+                                      "    return VERDICT\n")
+    fn = load_detector(f"{tmp_path / 'mine.py'}:detect")
+    assert fn(None, None, None) == {"hazard": True, "dots": []}
+    for spec, problem in ((f"{tmp_path / 'none.py'}:detect", "no file"),
+                          (f"{tmp_path / 'mine.py'}:nothing", "has no attribute 'nothing'"),
+                          ("mine.py", "expected package.module:callable or file.py:callable")):
+        with pytest.raises(ValueError, match=problem):
+            load_detector(spec)

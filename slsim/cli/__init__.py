@@ -300,7 +300,12 @@ def dataset(
                                         "(.json) here, the hazard label as the category.", show_default=False),
     frames: Optional[int] = typer.Option(None, "--frames", help="Number of frames along the traverse.",
                                          show_default=False),
-    seed: int = typer.Option(0, "--seed", help="The set's seed (>= 0): frame i depends only on it, the scene and i."),
+    seed: int = typer.Option(0, "--seed", help="The set's render and noise seed (>= 0): frame i depends only "
+                             "on it, the scene and i. The world and the drive come from the scene's world.seed, "
+                             "so sets that differ only in --seed share their terrain, rocks and poses."),
+    world_seed: Optional[int] = typer.Option(None, "--world-seed", help="Replace the scene's world.seed (>= 0): "
+                                             "another terrain, rock field, obstacle course and hand drive.",
+                                             show_default=False),
     reference_frames: bool = typer.Option(False, "--reference-frames", help="Also write the laser-off frames."),
     exr: bool = typer.Option(False, "--exr", help="Also write each frame's passes (EXR, e-/s)."),
     truth_images: bool = typer.Option(False, "--truth-images", help="Also write per-pixel truth (EXR: depth_m, "
@@ -347,6 +352,12 @@ def dataset(
         _fail("--workers and --scheduler: give one or the other")
     workers = DEFAULT_WORKERS if workers is None else workers
     cfg = _load(scene)
+    if world_seed is not None:
+        if world_seed < 0:
+            _fail(f"--world-seed: must be >= 0 (got {world_seed})")
+        raw = cfg.model_dump()
+        raw["world"]["seed"] = world_seed
+        cfg = type(cfg).model_validate(raw)
     if motion_blur_s and cfg.traverse.speed_m_per_s == 0:
         typer.echo(f"slsim: warning: --motion-blur-s: {scene}: traverse.speed_m_per_s is 0, so nothing moves "
                    "and the frames are still", err=True)
@@ -513,7 +524,10 @@ def spectra(name: Optional[str] = typer.Argument(None, help="Curve to describe; 
 
 def _version(value: bool) -> None:
     if value:
-        typer.echo(f"slsim {__version__}")
+        from slsim.render.variant import git_revision
+
+        rev = git_revision()
+        typer.echo(f"slsim {__version__}" + (f" (git {rev})" if rev else ""))
         raise typer.Exit()
 
 

@@ -226,8 +226,11 @@ def _say(cfg, rows: list[dict], report: dict, filter_mode: str, out: Path) -> No
                 cell = f"<= {a['power_w'] * 1e3:.3g} mW (met at the lowest power)"
             else:
                 hi = a["power_high_w"]
-                cell = (f"{a['power_w'] * 1e3:.3g} mW (interval {a['power_low_w'] * 1e3:.3g}-"
-                        f"{'?' if hi is None or not math.isfinite(hi) else f'{hi * 1e3:.3g}'} mW)")
+                # An interval whose upper end the sweep never reached is open:
+                # say so rather than print a placeholder.
+                top = ("beyond the sweep's highest power" if hi is None or not math.isfinite(hi)
+                       else f"{hi * 1e3:.3g} mW")
+                cell = f"{a['power_w'] * 1e3:.3g} mW (interval {a['power_low_w'] * 1e3:.3g} mW to {top})"
             e = a["sun_elevation_deg"]
             where = "no Sun" if e is None or e != e else f"Sun {e:g} deg"
             if a.get("target_false_alarm_rate") is not None:

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import functools
 import glob
 import os
 import platform
 import subprocess
 import sys
 import warnings
+from pathlib import Path
 
 from slsim.interrupts import native_section
 
@@ -129,12 +131,33 @@ def _has_cuda() -> bool:
 
 
 def versions() -> dict[str, str]:
-    """Versions of slsim and of what renders with it (recorded in scene.json)."""
+    """Versions of slsim and of what renders with it, recorded in every
+    ``scene.json`` and ``dataset.json``: ``git`` is the revision of the
+    checkout slsim runs from (``+dirty`` when it has changes to tracked
+    files; null when slsim is not run from a git checkout)."""
     import drjit
     import mitsuba
     import numpy
 
     import slsim
 
-    return {"slsim": slsim.__version__, "mitsuba": mitsuba.__version__, "drjit": drjit.__version__,
-            "numpy": numpy.__version__, "python": platform.python_version()}
+    return {"slsim": slsim.__version__, "git": git_revision(), "mitsuba": mitsuba.__version__,
+            "drjit": drjit.__version__, "numpy": numpy.__version__, "python": platform.python_version()}
+
+
+@functools.lru_cache(maxsize=1)
+def git_revision() -> str | None:
+    """The git revision of slsim's source tree (see :func:`versions`)."""
+    src = Path(__file__).resolve().parents[2]
+    if not (src / ".git").exists():
+        return None
+    try:
+        head = subprocess.run(["git", "-C", str(src), "rev-parse", "HEAD"], capture_output=True, text=True,
+                              timeout=10)
+        dirty = subprocess.run(["git", "-C", str(src), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    if head.returncode != 0:
+        return None
+    return head.stdout.strip() + ("+dirty" if dirty.returncode == 0 and dirty.stdout.strip() else "")

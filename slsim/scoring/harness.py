@@ -39,6 +39,7 @@ import os
 import shlex
 import signal
 import subprocess
+import sys
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -79,17 +80,35 @@ def builtin_detector(params: DetectorParams = DetectorParams()) -> BuiltinDetect
 
 
 def load_detector(spec: str) -> Callable:
-    """The callable named ``package.module:function``."""
-    module, sep, name = spec.partition(":")
+    """The callable named ``package.module:function``, or ``path/file.py:function``."""
+    module, sep, name = spec.rpartition(":")
     if not sep or not module or not name:
-        raise ValueError(f"--detector: expected package.module:callable (got {spec!r})")
+        raise ValueError(f"--detector: expected package.module:callable or file.py:callable (got {spec!r})")
     try:
-        fn = getattr(importlib.import_module(module), name)
-    except (ImportError, AttributeError) as exc:
+        fn = getattr(_module_of(module), name)
+    except (ImportError, AttributeError, OSError, SyntaxError) as exc:
         raise ValueError(f"--detector {spec}: cannot load it ({exc})") from None
     if not callable(fn):
         raise ValueError(f"--detector {spec}: not callable")
     return fn
+
+
+def _module_of(module: str):
+    """An importable module by name, or a Python file by path (its folder
+    put on the path, so it may import its neighbours)."""
+    if not module.endswith(".py"):
+        return importlib.import_module(module)
+    import importlib.util
+
+    path = Path(module).resolve()
+    if not path.is_file():
+        raise ImportError(f"no file {module}")
+    spec = importlib.util.spec_from_file_location(path.stem, path)
+    loaded = importlib.util.module_from_spec(spec)
+    if str(path.parent) not in sys.path:
+        sys.path.insert(0, str(path.parent))
+    spec.loader.exec_module(loaded)
+    return loaded
 
 
 @dataclass(frozen=True)
@@ -105,7 +124,8 @@ class CommandDetector:
 
     def run(self, frame: Path, reference: Path | None, calibration: Path) -> dict:
         args = {"frame": shlex.quote(str(frame)), "calibration": shlex.quote(str(calibration)),
-                "reference": shlex.quote(str(reference)) if reference is not None else "''"}
+                "reference": shlex.quote(str(reference)) if reference is not None else "''",
+                "python": shlex.quote(sys.executable)}
         try:
             command = self.template.format(**args)
         except (KeyError, IndexError, ValueError) as exc:
