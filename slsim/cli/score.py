@@ -224,6 +224,26 @@ def _sweep_plots(sets, params, out_dir: Path) -> list[Path]:
     return plot_sweeps([sweep_set(folder, params) for folder in sets], out_dir)
 
 
+def _fig13_pictures(out: Path, scores: dict, chosen: dict, document: dict) -> list[Path]:
+    """The agreement plot (when the paper reports a condition) and, per
+    condition, its first clear and first obstacle frame with the ROI
+    enlarged, the truth and the detections (:mod:`slsim.scoring.figures`)."""
+    from slsim.scoring.figures import frames_figure, plot_agreement, set_frame_panel
+
+    made = []
+    if any(isinstance(c.get("f1"), dict) for c in document["conditions"].values()):
+        made.append(plot_agreement(document, out / "plots" / "agreement.png"))
+    panels = []
+    for name, score in scores.items():
+        for want in (False, True):
+            k = next((f.index for f in score.frames if f.truth == want), None)
+            if k is not None:
+                panels.append(set_frame_panel(out / name, k, chosen[name]))
+    if panels:
+        made.append(frames_figure(panels, out / "plots" / "frames.png"))
+    return made
+
+
 def _paper_frames() -> dict[str, int]:
     """Frames per condition of [SEED000] Fig. 13."""
     from slsim.scoring.confusion import PAPER_FIG13
@@ -322,6 +342,7 @@ def fig13(
         result.update({"thresholds_dn": chosen, "sweeps": {s.condition: s.to_dict() for s in sweeps}})
         with committed_files(out / "scores.json") as (tmp,):
             tmp.write_text(to_json(result) + "\n")
+        plots += _fig13_pictures(out, scores, chosen, result)
     if as_json:
         _print_json({**result, "plots": [str(p) for p in plots]})
         return
