@@ -56,6 +56,7 @@ world:
   obstacles: null
 render: {{window_px: 8, laser_spp: 16, window_spp: 16}}
 traverse: {{drive: steady}}
+protocol: null
 """
 
 
@@ -564,8 +565,8 @@ def _staged(folder: Path, pattern: str):
 @pytest.mark.slow
 def test_sigkill_anywhere_in_a_dataset_run_then_rerun_gives_the_same_bytes(work, tmp_path):
     """Ten kill points spread over a run of 4 frames (with reference frames
-    and passes): in the metering render, during a frame's render, between a
-    frame's files, between frames, while labels.jsonl and dataset.json are
+    and passes): at start-up, during a frame's render, between a frame's
+    files, between frames, while labels.jsonl and dataset.json are
     written. Each killed run is run again; the files equal an uninterrupted
     run's."""
     args = ["dataset", work / "tiny.yaml", "--frames", 4, "--seed", 17, "--reference-frames", "--exr"]
