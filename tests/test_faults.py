@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytestmark = pytest.mark.faults
+pytestmark = [pytest.mark.faults, pytest.mark.render]  # its sets and renders are tiny, but real
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ROOT / "scenes"

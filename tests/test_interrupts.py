@@ -39,6 +39,24 @@ def test_an_error_inside_a_section_keeps_the_request_for_the_next():
             pass
 
 
+def test_a_kept_request_stops_the_next_commit(tmp_path):
+    """A request kept by a section that failed, with no section after it,
+    is raised where outputs would be committed: nothing is."""
+    from slsim.products.atomic import committed_directory, committed_files
+
+    for commit in (lambda: committed_directory(tmp_path / "set"), lambda: committed_files(tmp_path / "f.json")):
+        with pytest.raises(ValueError):
+            with interrupts.native_section():
+                interrupts.request()
+                raise ValueError("the renderer failed")
+        assert interrupts.pending()
+        with pytest.raises(KeyboardInterrupt):
+            with commit() as staged:
+                (staged / "a").write_text("x") if isinstance(staged, type(tmp_path)) else staged[0].write_text("x")
+        assert not interrupts.pending()
+        assert sorted(p.name for p in tmp_path.iterdir()) == []
+
+
 @pytest.mark.render
 @pytest.mark.slow
 @pytest.mark.parametrize("delay_s", [0.3, 1.0, 2.0])

@@ -590,6 +590,8 @@ def main() -> None:
         if not _caused_by_interrupt(exc):
             raise
         code = 130
+    if code != 130 and interrupts.pending():  # a request no section or commit raised
+        code = 130
     if code == 130:
         typer.echo("slsim: interrupted; nothing was half-written", err=True)
     sys.exit(code if isinstance(code, int) else 0)

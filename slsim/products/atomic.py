@@ -20,6 +20,8 @@ import tempfile
 from pathlib import Path
 from typing import Iterator, Sequence
 
+from slsim import interrupts
+
 #: The file that marks a directory as an slsim output set (written last).
 MANIFEST = "scene.json"
 
@@ -172,6 +174,7 @@ def committed_directory(target: Path) -> Iterator[Path]:
     staging.mkdir(mode=0o777)
     try:
         yield staging
+        interrupts.check()  # an interrupt kept by a failed native section: commit nothing
         os.chmod(staging, _umask_mode(0o777))
         old = target.parent / f".{target.name}.old-{os.getpid()}" if target.exists() else None
         try:
@@ -201,6 +204,7 @@ def committed_files(*targets: Path) -> Iterator[list[Path]]:
         temps.append(t.parent / f".{t.name}.tmp-{os.getpid()}")
     try:
         yield temps
+        interrupts.check()
         for tmp, t in zip(temps, targets):
             os.replace(tmp, t)
     except BaseException:
