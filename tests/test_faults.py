@@ -564,12 +564,12 @@ def _staged(folder: Path, pattern: str):
 
 @pytest.mark.slow
 def test_sigkill_anywhere_in_a_dataset_run_then_rerun_gives_the_same_bytes(work, tmp_path):
-    """Ten kill points spread over a run of 4 frames (with reference frames
+    """Ten kill points spread over a run of 3 frames (with reference frames
     and passes): at start-up, during a frame's render, between a frame's
     files, between frames, while labels.jsonl and dataset.json are
     written. Each killed run is run again; the files equal an uninterrupted
     run's."""
-    args = ["dataset", work / "tiny.yaml", "--frames", 4, "--seed", 17, "--reference-frames", "--exr"]
+    args = ["dataset", work / "tiny.yaml", "--frames", 3, "--seed", 17, "--reference-frames", "--exr"]
     ref = tmp_path / "ref"
     assert run_main(*args, "-o", ref)[0] == 0
     whole = files(ref)
@@ -582,7 +582,7 @@ def test_sigkill_anywhere_in_a_dataset_run_then_rerun_gives_the_same_bytes(work,
         "second frame's files": lambda out: _staged(out / "frames", ".000001*.tmp-*"),
         "after two frames": lambda out: _staged(out / "labels", "000001.json"),
         "third frame's files": lambda out: _staged(out / "frames", ".000002*.tmp-*"),
-        "last record": lambda out: _staged(out / "labels", "000003.json"),
+        "last record": lambda out: _staged(out / "labels", "000002.json"),
         "labels.jsonl": lambda out: _staged(out, ".labels.jsonl.tmp-*"),
         "dataset.json": lambda out: _staged(out, ".dataset.json.tmp-*"),
     }

@@ -277,6 +277,7 @@ def test_a_detector_named_by_its_file(tmp_path):
                                       "    return VERDICT\n")
     fn = load_detector(f"{tmp_path / 'mine.py'}:detect")
     assert fn(None, None, None) == {"hazard": True, "dots": []}
+    assert load_detector("json:dumps")({"a": 1}) == '{"a": 1}'  # and a module by name, as before
     for spec, problem in ((f"{tmp_path / 'none.py'}:detect", "no file"),
                           (f"{tmp_path / 'mine.py'}:nothing", "has no attribute 'nothing'"),
                           ("mine.py", "expected package.module:callable or file.py:callable")):

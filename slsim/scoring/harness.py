@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import contextlib
 import importlib
+import importlib.util
 import json
 import math
 import os
@@ -98,8 +99,6 @@ def _module_of(module: str):
     put on the path, so it may import its neighbours)."""
     if not module.endswith(".py"):
         return importlib.import_module(module)
-    import importlib.util
-
     path = Path(module).resolve()
     if not path.is_file():
         raise ImportError(f"no file {module}")
