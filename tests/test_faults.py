@@ -639,3 +639,28 @@ def test_a_dask_worker_killed_mid_run_costs_only_time(work, tmp_path):
         pytest.skip("the run finished before a worker could be killed")
     assert proc.returncode == 0, stderr
     assert files(out) == files(ref)
+
+
+def test_native_output_is_silenced_and_restored_across_threads(tmp_path):
+    """Threads that overlap in :func:`quiet_native` (re-exposure's EXR pool)
+    leave descriptors 1 and 2 where they were."""
+    import threading
+
+    from slsim.products.quiet import quiet_native
+
+    before = [os.fstat(fd) for fd in (1, 2)]
+    gate = threading.Barrier(4)
+
+    def work():
+        with quiet_native():
+            gate.wait(timeout=10)
+            os.write(1, b"native noise\n")
+            time.sleep(0.01)
+
+    threads = [threading.Thread(target=work) for _ in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    after = [os.fstat(fd) for fd in (1, 2)]
+    assert [(s.st_dev, s.st_ino) for s in after] == [(s.st_dev, s.st_ino) for s in before]

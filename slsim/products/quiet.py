@@ -15,6 +15,7 @@ import errno
 import os
 import sys
 import tempfile
+import threading
 from typing import Iterator
 
 #: strerror texts a native library puts into its messages, and their errno.
@@ -22,31 +23,49 @@ _KNOWN_ERRNOS = (errno.ENOSPC, errno.EIO, errno.EACCES, errno.EROFS, errno.ENOEN
                  errno.ENOTDIR, errno.EISDIR, errno.EPERM)
 
 
+#: Descriptors 1 and 2 are the process's, shared by its threads (re-exposure
+#: reads and writes EXR files on a pool): the first thread in redirects them,
+#: the last one out restores them.
+_lock = threading.Lock()
+_users = 0
+_saved: list[int] = []
+_sink = None
+
+
 @contextlib.contextmanager
 def quiet_native() -> Iterator[None]:
     """Descriptors 1 and 2 go to a scratch file inside the block (module
     doc); Python's own streams are flushed first, so nothing of slsim's
-    is lost or reordered."""
-    for stream in (sys.stdout, sys.stderr):
-        with contextlib.suppress(Exception):
-            stream.flush()
-    try:
-        saved = [os.dup(1), os.dup(2)]
-    except OSError:
-        yield
-        return
-    try:
-        with tempfile.TemporaryFile() as sink:
-            os.dup2(sink.fileno(), 1)
-            os.dup2(sink.fileno(), 2)
+    is lost or reordered. Safe across threads (see ``_users``)."""
+    global _users, _sink
+    with _lock:
+        if _users == 0:
+            for stream in (sys.stdout, sys.stderr):
+                with contextlib.suppress(Exception):
+                    stream.flush()
             try:
-                yield
-            finally:
-                os.dup2(saved[0], 1)
-                os.dup2(saved[1], 2)
+                _saved[:] = [os.dup(1), os.dup(2)]
+                _sink = tempfile.TemporaryFile()
+                os.dup2(_sink.fileno(), 1)
+                os.dup2(_sink.fileno(), 2)
+            except OSError:
+                for fd in _saved:
+                    os.close(fd)
+                _saved.clear()
+        _users += 1
+    try:
+        yield
     finally:
-        for fd in saved:
-            os.close(fd)
+        with _lock:
+            _users -= 1
+            if _users == 0 and _saved:
+                os.dup2(_saved[0], 1)
+                os.dup2(_saved[1], 2)
+                for fd in _saved:
+                    os.close(fd)
+                _saved.clear()
+                _sink.close()
+                _sink = None
 
 
 def as_os_error(exc: BaseException, path) -> OSError:
