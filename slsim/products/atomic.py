@@ -98,28 +98,22 @@ def _writable_ancestor(path: Path, option: str) -> None:
 
 
 def check_output_dir(path: Path, option: str = "-o", manifest: str = MANIFEST) -> Path:
-    """An output directory: not empty as a name, not a file, and either new,
-    empty, or an earlier slsim output (it holds ``manifest``)."""
-    if str(path).strip() in ("", "."):
-        raise OutputError(f"{option}: give a directory name (got {str(path)!r})")
-    path = Path(path)
+    """An output directory: what :func:`check_work_dir` asks, and either
+    new, empty, or an earlier slsim output (it holds ``manifest``); it is
+    replaced whole, so its parent must take the staging folder too."""
+    path = check_work_dir(path, option)
     if path.exists():
-        if not path.is_dir():
-            raise OutputError(f"{option} {path}: exists and is not a directory")
-        entries = [p for p in path.iterdir()]
-        if entries and not (path / manifest).is_file():
+        if any(path.iterdir()) and not (path / manifest).is_file():
             raise OutputError(f"{option} {path}: holds other files and is not an slsim output "
                               f"directory (no {manifest}); choose a new or empty directory")
         _require_creatable(path, path.parent if str(path.parent) else Path("."), option)
-        _require_creatable(path, path, option)
-    else:
-        _writable_ancestor(path, option)
     return path
 
 
 def check_work_dir(path: Path, option: str = "-o") -> Path:
     """A folder a resumable command fills over several runs (``slsim fit``,
-    ``slsim screen``): new, or a directory where files can be created."""
+    ``slsim screen``): not empty as a name, not a file, and new or a
+    directory where files can be created."""
     if str(path).strip() in ("", "."):
         raise OutputError(f"{option}: give a directory name (got {str(path)!r})")
     path = Path(path)
