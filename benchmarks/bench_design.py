@@ -16,9 +16,7 @@ def budget_vs_numpy() -> Result:
     from slsim.config import load_scene
     from slsim.design import budget, design
     from slsim.physics import radiometry as rad
-    from slsim.physics.optics import CameraModel
-    from slsim.physics.response import camera_response
-    from slsim.physics.sunlight import solar_spectra
+    from slsim.config.adapters import camera_model, camera_response, solar_spectra
 
     scene = load_scene("scenes/pixl_sparse.yaml")
     budget(scene)  # warm caches (curve files, colour import)
@@ -28,7 +26,7 @@ def budget_vs_numpy() -> Result:
     e_sun = solar_spectra(scene).direct_normal(wl)
     srf = resp.electrons_per_joule(wl)
     albedo = 0.25
-    etendue = CameraModel.from_scene(scene).etendue_m2_sr()
+    etendue = camera_model(scene).etendue_m2_sr()
     lwl = rad.line_grid_nm(832.0, 3.0)
     g = rad.gaussian_line_shape_per_nm(lwl, 832.0, 3.0)
     lsrf = resp.electrons_per_joule(lwl)

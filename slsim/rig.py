@@ -1,8 +1,12 @@
 """Rig geometry: camera pose, projector pose and beam directions.
 
+Plain inputs: a :class:`RigMount` and a :class:`BeamFan` per projector
+(:mod:`slsim.config.adapters` builds them from a scene's ``rig`` and
+``projectors``).
+
 Rover frame: x right, y forward, z up, flat ground at z = 0. Camera
 frame: x right in the image, y down in the image, z along the optical
-axis. ``Rig.pitch_deg`` (theta of [SEED000] Eq. 6-9) is the angle between
+axis. ``RigMount.pitch_deg`` (theta of [SEED000] Eq. 6-9) is the angle between
 the optical axis and the downward vertical, so the axis in the rover
 frame is (0, sin theta, -cos theta). Yaw turns the rig about rover z
 (positive to the left, counter-clockwise from above), roll turns it about
@@ -22,7 +26,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from slsim.config.models import BeamGrid, BeamRow, Projector, Rig
 
 
 def _rot_x(a: float) -> np.ndarray:
@@ -41,6 +44,47 @@ def _rot_z(a: float) -> np.ndarray:
 
 
 @dataclass(frozen=True)
+class RigMount:
+    """The rig's mounting [m, deg]: ``pitch_deg`` (theta of [SEED000] Eq.
+    6-9, from the downward vertical), ``slant_range_m`` (r, sensor to flat
+    ground along the central beam), ``baseline_m`` (camera to projector
+    along camera +x), ``yaw_deg`` (about rover +z, counter-clockwise seen
+    from above) and ``roll_deg`` (about the optical axis, camera +x towards
+    camera +y)."""
+
+    pitch_deg: float
+    slant_range_m: float
+    baseline_m: float
+    yaw_deg: float = 0.0
+    roll_deg: float = 0.0
+
+    @property
+    def mount_height_m(self) -> float:
+        """Camera height over flat ground, r cos(theta) ([SEED000] Fig. 7)."""
+        return self.slant_range_m * math.cos(math.radians(self.pitch_deg))
+
+
+@dataclass(frozen=True)
+class BeamFan:
+    """A projector's beams: ``columns`` x ``rows`` grating orders centred on
+    order 0, neighbouring columns ``pitch_x_deg`` apart (about camera y) and
+    rows ``pitch_y_deg`` apart (about camera x; a single row by default),
+    at the design ``wavelength_nm``; ``toe_in_x_deg`` / ``toe_in_y_deg``
+    turn the whole fan towards the camera axis (see
+    :func:`beam_directions_projector`). [SEED000] Fig. 5 is one row of 11;
+    [SEED001]'s grids are 5 x 3 and 7 x 5."""
+
+    wavelength_nm: float
+    columns: int
+    pitch_x_deg: float
+    rows: int = 1
+    pitch_y_deg: float | None = None
+    toe_in_x_deg: float = 0.0
+    toe_in_y_deg: float = 0.0
+    name: str = "projector"
+
+
+@dataclass(frozen=True)
 class RigPose:
     """Camera and projector placement in the rover frame [m]."""
 
@@ -55,7 +99,7 @@ class RigPose:
         return (np.asarray(points_m, float) - self.camera_position_m) @ self.camera_to_rover
 
 
-def rig_pose(rig: Rig) -> RigPose:
+def rig_pose(rig: RigMount) -> RigPose:
     """Pose of a rig whose central ray meets flat ground at ``slant_range_m``."""
     theta = math.radians(rig.pitch_deg)
     z_axis = np.array([0.0, math.sin(theta), -math.cos(theta)])
@@ -68,31 +112,24 @@ def rig_pose(rig: Rig) -> RigPose:
     return RigPose(camera, rotation, projector)
 
 
-def grating_orders(projector: Projector) -> np.ndarray:
-    """Integer diffraction orders (m_x, m_y) of every beam, shape (N, 2),
-    row-major from the top-left beam as seen by the camera."""
-    beams = projector.beams
-    if isinstance(beams, BeamRow):
-        m = np.arange(beams.count) - (beams.count - 1) / 2
-        return np.column_stack([m, np.zeros_like(m)])
-    assert isinstance(beams, BeamGrid)
-    my, mx = np.meshgrid(np.arange(beams.rows) - (beams.rows - 1) / 2,
-                         np.arange(beams.columns) - (beams.columns - 1) / 2, indexing="ij")
+def grating_orders(fan: BeamFan) -> np.ndarray:
+    """Diffraction orders (m_x, m_y) of every beam, shape (N, 2), row-major
+    from the top-left beam as seen by the camera (half-integers for an even
+    count: the pattern is centred on the axis)."""
+    my, mx = np.meshgrid(np.arange(fan.rows) - (fan.rows - 1) / 2,
+                         np.arange(fan.columns) - (fan.columns - 1) / 2, indexing="ij")
     return np.column_stack([mx.ravel(), my.ravel()])
 
 
-def grating_period_nm(projector: Projector) -> tuple[float, float]:
+def grating_period_nm(fan: BeamFan) -> tuple[float, float]:
     """Grating periods (x, y) putting order 1 at the configured angles."""
-    beams = projector.beams
-    if isinstance(beams, BeamRow):
-        gx, gy = beams.inter_beam_angle_deg, beams.inter_beam_angle_deg
-    else:
-        gx, gy = beams.pitch_x_deg, beams.pitch_y_deg
-    lam = projector.wavelength_nm
+    gx = fan.pitch_x_deg
+    gy = gx if fan.pitch_y_deg is None else fan.pitch_y_deg
+    lam = fan.wavelength_nm
     return lam / math.sin(math.radians(gx)), lam / math.sin(math.radians(gy))
 
 
-def beam_directions_projector(projector: Projector, wavelength_nm: float | None = None) -> np.ndarray:
+def beam_directions_projector(fan: BeamFan, wavelength_nm: float | None = None) -> np.ndarray:
     """Unit beam directions in the projector frame, shape (N, 3).
 
     Grating equation: direction cosines (m_x lambda/Lambda_x,
@@ -100,35 +137,28 @@ def beam_directions_projector(projector: Projector, wavelength_nm: float | None 
     positive ``toe_in_x_deg``, i.e. towards a camera on the projector's
     left; towards -y for positive ``toe_in_y_deg``).
     """
-    lam = projector.wavelength_nm if wavelength_nm is None else wavelength_nm
-    period_x, period_y = grating_period_nm(projector)
-    orders = grating_orders(projector)
+    lam = fan.wavelength_nm if wavelength_nm is None else wavelength_nm
+    period_x, period_y = grating_period_nm(fan)
+    orders = grating_orders(fan)
     u = orders[:, 0] * lam / period_x
     v = orders[:, 1] * lam / period_y
     w2 = 1.0 - u**2 - v**2
     if np.any(w2 <= 0):
-        raise ValueError(f"projector {projector.name!r}: some orders are evanescent")
+        raise ValueError(f"projector {fan.name!r}: some orders are evanescent")
     d = np.column_stack([u, v, np.sqrt(w2)])
-    toe = _rot_y(-math.radians(projector.toe_in_x_deg)) @ _rot_x(math.radians(projector.toe_in_y_deg))
+    toe = _rot_y(-math.radians(fan.toe_in_x_deg)) @ _rot_x(math.radians(fan.toe_in_y_deg))
     return d @ toe.T
 
 
-def beam_directions_rover(projector: Projector, pose: RigPose) -> np.ndarray:
-    """Unit beam directions (N, 3) of ``projector`` carried by the rig at ``pose``."""
-    return beam_directions_projector(projector) @ pose.camera_to_rover.T
+def beam_directions_rover(fan: BeamFan, pose: RigPose) -> np.ndarray:
+    """Unit beam directions (N, 3) of ``fan`` carried by the rig at ``pose``."""
+    return beam_directions_projector(fan) @ pose.camera_to_rover.T
 
 
-def central_ground_point(rig: Rig) -> np.ndarray:
+def central_ground_point(rig: RigMount) -> np.ndarray:
     """Where the optical axis meets flat ground: (0, r sin theta, 0) before yaw."""
     pose = rig_pose(rig)
     return pose.camera_position_m + rig.slant_range_m * pose.camera_to_rover[:, 2]
-
-
-def terrain_plane(scene) -> tuple[np.ndarray, np.ndarray]:
-    """The scene's reference ground plane (point, unit normal): the
-    ``terrain`` plane through the point the rig's axis meets at the slant
-    range (the flat ground of [SEED000] Sec IV's reference positions)."""
-    return central_ground_point(scene.rig), np.asarray(scene.terrain.normal, float)
 
 
 def intersect_plane(origin: np.ndarray, directions: np.ndarray, plane_point: np.ndarray,
@@ -139,13 +169,3 @@ def intersect_plane(origin: np.ndarray, directions: np.ndarray, plane_point: np.
         t = ((plane_point - origin) @ plane_normal) / denom
     t = np.where((denom < 0) & (t > 0), t, np.nan)
     return origin + t[:, None] * directions
-
-
-def lit_projector(scene) -> Projector:
-    """The one enabled projector of a PIXL scene (ValueError otherwise:
-    [SEED001]'s grids are never on together)."""
-    on = [p for p in scene.projectors if p.enabled]
-    if len(on) != 1:
-        raise ValueError(f"{scene.name}: a PIXL bench needs exactly one enabled projector "
-                         f"(the grids are never on together); enabled: {[p.name for p in on] or 'none'}")
-    return on[0]

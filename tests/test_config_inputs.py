@@ -197,12 +197,13 @@ def test_geometry_check_agrees_with_the_design(tmp_path, case):
     from slsim.config.models import Scene
     from slsim.design.sources import central_dot_geometry
     from slsim.rig import beam_directions_projector
+    from slsim.config.adapters import beam_fan
 
     path = _write(tmp_path, NIGHT + GEOMETRIES[case])
     scene = Scene.model_validate(_load_raw(path, {}))  # the model alone accepts every one of them
     try:
         for p in scene.projectors:
-            beam_directions_projector(p)
+            beam_directions_projector(beam_fan(p))
             central_dot_geometry(scene, p)
         design_ok = True
     except ValueError:
@@ -220,12 +221,13 @@ def test_fan_check_agrees_with_the_grating(tmp_path):
     """The evanescent limit is the one beam_directions_projector enforces:
     11 beams reach sin = 5 sin(gamma) = 1 at gamma = 11.537 deg."""
     from slsim.rig import beam_directions_projector
+    from slsim.config.adapters import beam_fan
 
     limit = math.degrees(math.asin(0.2))
     for angle, ok in ((limit - 0.01, True), (limit + 0.01, False)):
         path = _write(tmp_path, NIGHT + f"projectors:\n  - {{name: laser, beams: {{inter_beam_angle_deg: {angle}}}}}\n")
         if ok:
-            beam_directions_projector(load_scene(path).projectors[0])
+            beam_directions_projector(beam_fan(load_scene(path).projectors[0]))
         else:
             assert "evanescent" in _problems(path)[0]
 
@@ -233,7 +235,7 @@ def test_fan_check_agrees_with_the_grating(tmp_path):
 def test_camera_response_check_is_the_laser_band(tmp_path):
     """A line just inside the bumper chain's band is accepted (the budget
     then sees a non-zero laser rate); just outside it is refused."""
-    from slsim.physics.response import camera_response
+    from slsim.config.adapters import camera_response
 
     scene = load_scene(SCENES / "bumper_night_1p2m.yaml")
     resp = camera_response(scene)
@@ -435,7 +437,7 @@ def test_documented_angle_senses_match_the_geometry():
     counter-clockwise (+ looks left, -x). Roll: + turns camera x towards
     image down, so the image content turns counter-clockwise."""
     from slsim.config.models import Rig, Sun, Terrain
-    from slsim.physics.sunlight import sun_direction
+    from slsim.config.adapters import rig_mount, sun_direction
     from slsim.rig import rig_pose
 
     assert "CLOCKWISE" in Sun.model_fields["azimuth_deg"].description
@@ -445,9 +447,9 @@ def test_documented_angle_senses_match_the_geometry():
 
     assert sun_direction(Sun(elevation_deg=10, azimuth_deg=90))[0] > 0.9
     base = dict(baseline_m=0.26, pitch_deg=28, slant_range_m=1.2)
-    axis = rig_pose(Rig(**base, yaw_deg=30)).camera_to_rover[:, 2]
+    axis = rig_pose(rig_mount(Rig(**base, yaw_deg=30))).camera_to_rover[:, 2]
     assert axis[0] < 0  # looks left
-    level, rolled = rig_pose(Rig(**base)), rig_pose(Rig(**base, roll_deg=10))
+    level, rolled = rig_pose(rig_mount(Rig(**base))), rig_pose(rig_mount(Rig(**base, roll_deg=10)))
     assert rolled.projector_position_m[2] < level.projector_position_m[2]  # the projector side dips
     # A fixed point right of the image centre moves up (image y is down) in the rolled camera.
     point = level.camera_position_m + level.camera_to_rover @ np.array([0.1, 0.0, 1.0])

@@ -324,13 +324,13 @@ def test_a_detector_program_gets_the_crop_and_its_calibration_in_one_frame(day_s
 
 def test_a_pixl_crop_holds_every_location_map(scene_kit):
     from slsim.perception.pixl_identify import location_maps
-    from slsim.physics.optics import CameraModel
+    from slsim.config.adapters import camera_model
     from slsim.pipeline.crop import PIXL_RANGE_M, PIXL_SPOT_RADIUS_PX, frame_crop
     from slsim.pipeline.pixl import design_calibration
 
     scene = scene_kit.load("pixl_dense")
     crop = frame_crop(scene, "detector")
-    camera = CameraModel.from_scene(scene)
+    camera = camera_model(scene)
     maps = location_maps(design_calibration(scene, camera, PIXL_RANGE_M, PIXL_SPOT_RADIUS_PX), camera).maps
     rows, cols = np.nonzero(maps.any(axis=0))
     assert crop.holds(cols.min(), rows.min(), cols.max(), rows.max())

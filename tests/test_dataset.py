@@ -274,6 +274,7 @@ def test_truth_images_give_depth_and_objects(renderer, tmp_path, scene_dir):
     from slsim.pipeline.traverse import posed_rig, rover_pose
     from slsim.products.io import read_passes_exr
     from slsim.rig import rig_pose
+    from slsim.config.adapters import rig_mount
 
     world = ("  terrain_mesh: null\n  obstacles: null\n"
              "  rocks: [{rock_class: ejecta_block, position_m: [0.26, 1.2], size_m: 0.3, burial: 0}]")
@@ -287,7 +288,7 @@ def test_truth_images_give_depth_and_objects(renderer, tmp_path, scene_dir):
         truth = read_passes_exr(tmp_path / "set" / r["files"]["truth"]["path"])
         objects = {int(k): v["name"] for k, v in r["truth_objects"].items()}
         rover = rover_pose(scene.traverse, r["time_s"])
-        pose = posed_rig(rig_pose(scene.rig), rover)
+        pose = posed_rig(rig_pose(rig_mount(scene.rig)), rover)
         for (x, y, v), b in zip(r["dots"]["laser_laser"]["keypoints"], r["dots"]["laser_laser"]["beams"]):
             if v != 2:
                 continue
@@ -410,7 +411,10 @@ def test_motion_blur_on_a_slope_the_rover_climbs_leaves_the_dots_still(renderer,
     for img in (still, blur):
         assert img.sum() > 0
     centroid = lambda img: np.array([(img * uu).sum(), (img * vv).sum()]) / img.sum()  # noqa: E731
-    assert np.abs(centroid(blur) - centroid(still)).max() < 0.1
+    # The bug this guards against moved them by 1.05 px. What is left was
+    # 0.098 px (azimuth 0) and 0.101 px (180) on one machine, under 0.1 on
+    # another, with the same code: 0.2 px keeps a five-fold margin.
+    assert np.abs(centroid(blur) - centroid(still)).max() < 0.2
     assert blur.sum() == pytest.approx(still.sum(), rel=0.03)
 
 

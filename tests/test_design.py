@@ -7,7 +7,7 @@ import pytest
 
 from slsim.design import design
 from slsim.design import geometry as geo
-from slsim.physics.optics import CameraModel
+from slsim.config.adapters import beam_fan, camera_model, rig_mount
 from slsim.rig import beam_directions_projector, intersect_plane, rig_pose
 
 F_PX = 3.5e-3 / 4.65e-6  # seed 000: f = 3.5 mm, 4.65 um pixels
@@ -81,10 +81,10 @@ def test_dots_of_a_row_stay_on_one_image_row(scene_kit):
     """The epipolar property seed 000 Sec IV relies on: beams fanned in the
     baseline plane project onto one image row on any plane."""
     s = scene_kit.load("bumper_night_1p2m")
-    pose = rig_pose(s.rig)
+    pose = rig_pose(rig_mount(s.rig))
     proj = s.projectors[0]
-    dirs = beam_directions_projector(proj) @ pose.camera_to_rover.T
-    camera = CameraModel.from_scene(s)
+    dirs = beam_directions_projector(beam_fan(proj)) @ pose.camera_to_rover.T
+    camera = camera_model(s)
     rows = []
     for normal in (np.array([0, 0, 1.0]), np.array([0.3, -0.2, 1.0]) / np.linalg.norm([0.3, -0.2, 1.0])):
         pts = intersect_plane(pose.projector_position_m, dirs, np.array([0, 0.5, 0.05]), normal)

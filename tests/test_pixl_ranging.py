@@ -15,7 +15,7 @@ from slsim.perception.crlb import quantised_information
 from slsim.perception.pixl_identify import identify, location_maps
 from slsim.perception.pixl_instrument import CalibrationFileError, PixlCalibration, fit_plane
 from slsim.perception.pixl_spots import Spot, detect_spots
-from slsim.physics.optics import CameraModel
+from slsim.config.adapters import camera_model
 
 
 @pytest.fixture(scope="module")
@@ -24,7 +24,7 @@ def dense():
     from slsim.pipeline.pixl import design_calibration
 
     scene = load("pixl_dense")
-    camera = CameraModel.from_scene(scene)
+    camera = camera_model(scene)
     cal = design_calibration(scene, camera, (0.043, 0.063), 9.0)
     return scene, camera, cal, location_maps(cal, camera)
 
@@ -34,13 +34,14 @@ def _spots_on_plane(camera, cal, normal, depth_m=0.053, drop=(), rng=None, scene
     each beam leaves the projector (baseline b along camera x) in its
     grating direction (slsim.rig, not the calibration under test), and
     its hit is imaged by the pinhole f_x, f_y, c and the lens distortion."""
-    from slsim.rig import beam_directions_projector, lit_projector
+    from slsim.rig import beam_directions_projector
+    from slsim.config.adapters import beam_fan, lit_projector
 
     scene = scene or load("pixl_dense")
     n = np.asarray(normal, float) / np.linalg.norm(normal)
     o = np.array([scene.rig.baseline_m, 0.0, 0.0])
     spots = []
-    for k, v in enumerate(beam_directions_projector(lit_projector(scene))):
+    for k, v in enumerate(beam_directions_projector(beam_fan(lit_projector(scene)))):
         if k in drop:
             continue
         t = (n @ np.array([0, 0, depth_m]) - n @ o) / (n @ v)
@@ -96,7 +97,7 @@ def test_sparse_grid_with_columns_off_the_image(depth_m):
     from slsim.pipeline.pixl import design_calibration
 
     scene = load("pixl_sparse")
-    camera = CameraModel.from_scene(scene)
+    camera = camera_model(scene)
     cal = design_calibration(scene, camera, (0.043, 0.123), 7.0)
     maps = location_maps(cal, camera)
     truth = _spots_on_plane(camera, cal, (0, 0, -1), depth_m=depth_m, rng=np.random.default_rng(2), scene=scene,
@@ -234,6 +235,7 @@ def test_table_2_budget_against_closed_forms():
     from slsim.design.pixl_budget import TABLE_2_M, TABLE_2_TOTAL_M, BudgetInputs, run_budget
     from slsim.design.thermal import wavelength_drift_range_error_m
     from slsim.rig import grating_period_nm
+    from slsim.config.adapters import beam_fan
 
     assert math.sqrt(sum(v**2 for v in TABLE_2_M.values())) == pytest.approx(TABLE_2_TOTAL_M, abs=0.03e-3)
     scene = load("pixl_dense")
@@ -242,9 +244,9 @@ def test_table_2_budget_against_closed_forms():
     z, b = 0.053, rig.baseline_m
     b_cold = b * (1 + rig.structure_cte_per_k * (rig.operating_temperature_c - rig.calibration_temperature_c))
     assert r["thermal"]["mean_mm"] == pytest.approx(z * (b / b_cold - 1) * 1e3, rel=0.02)
-    f_x = CameraModel.from_scene(scene).fx_px
+    f_x = camera_model(scene).fx_px
     assert r["centroiding"]["sigma_mm"] == pytest.approx(z**2 * 0.29 / (f_x * b) * 1e3, rel=0.03)
-    period_x = grating_period_nm(proj)[0]
+    period_x = grating_period_nm(beam_fan(proj))[0]
     dl = 0.01
     slope = wavelength_drift_range_error_m(z, b, -2, proj.wavelength_nm, period_x, dl,
                                            math.radians(proj.toe_in_x_deg)) / dl

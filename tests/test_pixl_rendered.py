@@ -110,10 +110,10 @@ def test_cli_refuses_bad_calibration_files_and_options(tmp_path):
     bad = tmp_path / "cal.json"
     bad.write_text(json.dumps({"format": "slsim.pixl_calibration/1", "projector": "dense", "beams": []}))
     from slsim.perception.pixl_instrument import PixlCalibration
-    from slsim.physics.optics import CameraModel
+    from slsim.config.adapters import camera_model
 
     dense = load("pixl_dense")
-    three = design_calibration(dense, CameraModel.from_scene(dense), (0.043, 0.063), 9.0).to_dict()
+    three = design_calibration(dense, camera_model(dense), (0.043, 0.063), 9.0).to_dict()
     three["beams"] = three["beams"][:3]
     short = tmp_path / "three.json"
     short.write_text(json.dumps(three))

@@ -332,13 +332,13 @@ def test_pixl_grid_centroids_and_energy_on_the_calibration_plane(scene_kit, rend
 def test_distortion_round_trip_and_dots_follow_it(scene_kit, renderer):
     """Brown-Conrady: undistort(distort(x)) = x; a distorted laser pass puts
     each dot's centroid where the distorted ray-cast position says."""
-    from slsim.physics.optics import CameraModel
+    from slsim.config.adapters import camera_model
     from slsim.render.passes import render_passes
 
     scene = scene_kit.variant("bumper_night_1p2m", **{"render.distortion": {"k1": -0.25, "k2": 0.05, "p1": 1e-3,
                                                                             "p2": -5e-4}})
     uv = np.array([[10.0, 20.0], [646.0, 482.0], [1200.0, 900.0]])
-    camera = CameraModel.from_scene(scene)
+    camera = camera_model(scene)
     np.testing.assert_allclose(camera.undistort(camera.distort(uv)), uv, atol=1e-4)
     passes = render_passes(scene_kit.build(scene), seed=1)
     dots = passes.dots["laser_laser"]

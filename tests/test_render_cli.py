@@ -100,12 +100,13 @@ def test_pose_update_in_place_equals_a_fresh_build(scene_kit, renderer):
     compared outside both scenes' bands."""
     from slsim.render.passes import render_passes
     from slsim.rig import rig_pose
+    from slsim.config.adapters import rig_mount
 
     near = scene_kit.small(scene_kit.variant("bumper_day_1p2m"), 128, 96)
     far = scene_kit.small(scene_kit.variant("bumper_day_1p2m", **{"rig.slant_range_m": 1.0}), 128, 96)
     moved = scene_kit.build(near)
     render_passes(moved, seed=1)
-    moved.set_pose(rig_pose(far.rig))
+    moved.set_pose(rig_pose(rig_mount(far.rig)))
     fresh = scene_kit.build(far)
     a, b = render_passes(moved, seed=2), render_passes(fresh, seed=2)
     np.testing.assert_allclose(a.dots["laser_laser"].pixel_uv, b.dots["laser_laser"].pixel_uv, atol=1e-4)

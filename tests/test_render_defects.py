@@ -97,12 +97,13 @@ def test_led_bank_falls_off_like_a_lambertian_led(renderer, scene_kit):
     Tolerance 3 %: 64 spp on a 32 x 24 grid at the real field of view."""
     from slsim.render.builder import led_frame
     from slsim.rig import intersect_plane, rig_pose
+    from slsim.config.adapters import rig_mount
 
     scene = scene_kit.small(scene_kit.variant("pixl_dense", **{"world.target": {"kind": "plane", "size_m": 0.2},
                                                                "leds.enabled": True}), 32, 24)
     rs = scene_kit.build(scene)
     img = rs.render_group("leds", spp=64, seed=0)
-    pose = rig_pose(scene.rig)
+    pose = rig_pose(rig_mount(scene.rig))
     led_pos, axis = led_frame(scene, pose)
     n = scene.terrain.normal
     rays = rs.camera.pixel_rays().reshape(-1, 3) @ pose.camera_to_rover.T
@@ -122,16 +123,15 @@ def test_led_bank_falls_off_like_a_lambertian_led(renderer, scene_kit):
     assert cos_theta.min() < 0.97  # the test sees the fall-off
 
 
-def test_terrestrial_spectra_are_refused_off_earth(scene_kit):
+def test_terrestrial_spectra_are_refused_off_earth():
     """ASTM G173 direct/global and SPECTRL2 hold under the Earth's air only."""
-    from slsim.physics.sunlight import solar_spectra
+    from slsim.physics.sunlight import SunSource, surface_spectra
 
-    scene = scene_kit.load("bumper_day_1p2m")
     for spectrum in ("astm_g173_direct", "astm_g173_global", "spectrl2"):
-        sun = scene.environment.sun.model_copy(update={"spectrum": spectrum})
-        env = scene.environment.model_copy(update={"body": "moon", "sun": sun})
-        with pytest.raises(ValueError, match="Earth's atmosphere"):
-            solar_spectra(scene.model_copy(update={"environment": env}))
+        assert surface_spectra(SunSource("earth", 40.0, spectrum)).direct_normal is not None
+        for body in ("moon", "mars"):
+            with pytest.raises(ValueError, match="Earth's atmosphere"):
+                surface_spectra(SunSource(body, 40.0, spectrum))
 
 
 def test_g173_sky_rebuilds_the_tilted_global():

@@ -126,7 +126,7 @@ def test_refolded_ambient_passes_match_passes_rendered_at_the_new_line(renderer,
     is refolded at the scene's nominal geometry (measured: median 1.5 %,
     95th percentile 3.7 %, the total 0.13 %)."""
     import slsim.render.response as response
-    from slsim.physics.response import camera_response
+    from slsim.config.adapters import camera_response
     from slsim.pipeline.refold import refold, refold_factors, surface_spectra
     from slsim.render.raycast import cast_pixels
     from slsim.render.scene import RenderScene

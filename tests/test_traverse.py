@@ -61,8 +61,9 @@ def test_wheels_on_a_plane_put_the_rover_on_its_normal(heading_deg):
 
 def test_posed_rig_is_a_rigid_motion(scene_kit):
     from slsim.rig import rig_pose
+    from slsim.config.adapters import rig_mount
 
-    body = rig_pose(scene_kit.load("bumper_night_1p2m").rig)
+    body = rig_pose(rig_mount(scene_kit.load("bumper_night_1p2m").rig))
     rover = RoverPose(0.3, 1.2, 0.05, heading_deg=25.0, pitch_deg=4.0, roll_deg=-3.0)
     world = posed_rig(body, rover)
     np.testing.assert_allclose(world.camera_to_rover.T @ world.camera_to_rover, np.eye(3), atol=1e-12)
@@ -79,6 +80,7 @@ def test_a_rover_on_a_slope_sees_what_it_sees_on_the_flat(renderer, scene_kit):
     world) sees its dots at the very pixels it sees them on level ground."""
     from slsim.render.raycast import cast_dots
     from slsim.rig import rig_pose
+    from slsim.config.adapters import rig_mount
     from slsim.world import build_world, ground_height
 
     level = scene_kit.variant("bumper_night_1p2m")
@@ -87,7 +89,7 @@ def test_a_rover_on_a_slope_sees_what_it_sees_on_the_flat(renderer, scene_kit):
     rs0, rs1 = scene_kit.build(level), scene_kit.build(sloped)
     rover = rover_pose(sloped.traverse, 0.0, ground=ground_height(sloped, build_world(sloped)))
     assert abs(rover.pitch_deg) > 1 and abs(rover.roll_deg) > 1
-    rs1.set_pose(posed_rig(rig_pose(sloped.rig), rover))
+    rs1.set_pose(posed_rig(rig_pose(rig_mount(sloped.rig)), rover))
     d0 = cast_dots(rs0, rs0.projectors["laser_laser"])
     d1 = cast_dots(rs1, rs1.projectors["laser_laser"])
     assert d0.visible.all() and d1.visible.all()

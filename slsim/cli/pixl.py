@@ -53,16 +53,15 @@ def _calibration(path: Optional[Path]):
 def _inputs(scene: Path, calibration: Optional[Path], out: Path, spp: Optional[int], seed: int):
     """The scene, the calibration (or None), the checked output folder and
     samples per pixel, each refused with one message before any work."""
-    from slsim.physics.optics import CameraModel
+    from slsim.config.adapters import camera_model, lit_projector
     from slsim.pipeline.pixl import check_calibration
-    from slsim.rig import lit_projector
 
     _seed(seed)
     cfg = _load(scene)
     _ranging_errors(lambda: lit_projector(cfg))
     cal = _calibration(calibration)
     if cal is not None:
-        _ranging_errors(lambda: check_calibration(cal, cfg, CameraModel.from_scene(cfg)))
+        _ranging_errors(lambda: check_calibration(cal, cfg, camera_model(cfg)))
     return cfg, cal, _out(out), _spp(spp)
 
 
@@ -126,7 +125,7 @@ def calibrate(scene: Path = SceneArg, out: Path = OutOpt, as_json: bool = JsonOp
     and OUT/location_maps.png."""
     from slsim.pipeline.pixl_calibrate import StageSweep, run_calibration
     from slsim.pipeline.pixl_plots import plot_calibration, plot_location_maps
-    from slsim.rig import lit_projector
+    from slsim.config.adapters import lit_projector
 
     if range_mm is not None and len(range_mm) != 2:
         _fail(f"--range-mm: give it twice, near then far (got {len(range_mm)} value(s))")

@@ -170,13 +170,15 @@ def _sun_problems(scene: Scene) -> list[tuple[tuple, str]]:
 def _geometry_problems(scene: Scene) -> list[tuple[tuple, str]]:
     """Beam fans that cannot exist, and central beams that never meet the
     ground or target (the checks of the design's central-dot geometry)."""
+    from slsim.config.adapters import beam_fan, rig_mount
     from slsim.rig import (beam_directions_projector, central_ground_point, grating_orders,
                            grating_period_nm, intersect_plane, rig_pose)
 
     rig, terrain = scene.rig, scene.terrain
-    pose = rig_pose(rig)
+    mount = rig_mount(rig)
+    pose = rig_pose(mount)
     normal = terrain.normal
-    ground = central_ground_point(rig)
+    ground = central_ground_point(mount)
     slope = (f" with terrain.slope_deg {terrain.slope_deg:g} towards azimuth {terrain.slope_azimuth_deg:g}"
              if terrain.slope_deg else "")
     if pose.camera_to_rover[:, 2] @ normal >= 0:
@@ -190,8 +192,9 @@ def _geometry_problems(scene: Scene) -> list[tuple[tuple, str]]:
                                         f"shorten rig.baseline_m or change rig.roll_deg")]
     problems = []
     for i, proj in enumerate(scene.projectors):
-        orders = grating_orders(proj)
-        period_x, period_y = grating_period_nm(proj)
+        fan = beam_fan(proj)
+        orders = grating_orders(fan)
+        period_x, period_y = grating_period_nm(fan)
         u = orders[:, 0] * proj.wavelength_nm / period_x
         v = orders[:, 1] * proj.wavelength_nm / period_y
         reach = float(np.max(np.hypot(u, v)))
@@ -200,7 +203,7 @@ def _geometry_problems(scene: Scene) -> list[tuple[tuple, str]]:
                              f"the fan is too wide: the outermost grating orders would need a direction "
                              f"sine of {reach:.3g} (> 1, evanescent); {_fewer_beams(proj.beams)}"))
             continue
-        d = pose.camera_to_rover @ beam_directions_projector(proj)[int(np.argmin(np.abs(orders).sum(axis=1)))]
+        d = pose.camera_to_rover @ beam_directions_projector(fan)[int(np.argmin(np.abs(orders).sum(axis=1)))]
         point = intersect_plane(pose.projector_position_m, d[None, :], ground, normal)[0]
         if np.all(np.isfinite(point)):
             continue
@@ -226,7 +229,7 @@ def _response_problems(scene: Scene) -> list[tuple[tuple, str]]:
     """Lasers the camera cannot see: QE x filter x lens is zero over the
     laser line +/- 4 line widths (the renderer's laser grid)."""
     from slsim.physics import radiometry as rad
-    from slsim.physics.response import camera_response
+    from slsim.config.adapters import camera_response
 
     resp = camera_response(scene)
 

@@ -23,6 +23,11 @@ from typing import Annotated, Literal, Union
 from pydantic import (AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, StrictBool,
                       model_validator)
 
+from slsim.spectral.solar import Spectrl2Atmosphere
+
+#: SPECTRL2's default inputs: ASTM G173's reference atmosphere.
+_G173_AIR = Spectrl2Atmosphere()
+
 
 def _not_a_boolean(value):
     """Numbers must be numbers: pydantic would read ``True`` as 1 and YAML
@@ -62,14 +67,16 @@ class Strict(BaseModel):
 
 # --------------------------------------------------------------------------- sun and body
 class Atmosphere(Strict):
-    """SPECTRL2 clear-sky inputs (used only with ``spectrum: spectrl2``)."""
+    """SPECTRL2 clear-sky inputs (used only with ``spectrum: spectrl2``);
+    the defaults are ASTM G173's reference atmosphere
+    (:class:`slsim.spectral.solar.Spectrl2Atmosphere`)."""
 
-    surface_pressure_pa: Positive = 101325.0
-    precipitable_water_cm: NonNegative = 1.42
-    ozone_atm_cm: NonNegative = 0.344
-    aerosol_turbidity_500nm: NonNegative = 0.084
-    ground_albedo: UnitInterval = 0.2
-    day_of_year: Annotated[Int, Field(ge=1, le=366)] = 172
+    surface_pressure_pa: Positive = _G173_AIR.surface_pressure_pa
+    precipitable_water_cm: NonNegative = _G173_AIR.precipitable_water_cm
+    ozone_atm_cm: NonNegative = _G173_AIR.ozone_atm_cm
+    aerosol_turbidity_500nm: NonNegative = _G173_AIR.aerosol_turbidity_500nm
+    ground_albedo: UnitInterval = _G173_AIR.ground_albedo
+    day_of_year: Annotated[Int, Field(ge=1, le=366)] = _G173_AIR.day_of_year
 
 
 def _above_horizon(elevation_deg: float) -> float:

@@ -41,7 +41,8 @@ from slsim.config.models import Projector, Scene
 from slsim.physics.triangulation import closest_point_on_laser
 from slsim.perception.pixl_instrument import TIP_OFFSET_M
 from slsim.design.thermal import length_at_temperature_m
-from slsim.rig import beam_directions_projector, lit_projector
+from slsim.config.adapters import beam_fan, lit_projector
+from slsim.rig import beam_directions_projector
 from slsim.rig import grating_orders as projector_orders
 
 #: [SEED001] Table 2 [m], 3 sigma.
@@ -80,9 +81,9 @@ def _corner_beam(projector: Projector, wavelength_nm: np.ndarray) -> np.ndarray:
     """Direction (N, 3), camera frame, at each wavelength, of the grid's
     highest-order beam (a corner: the one a wavelength drift turns most;
     order 0 does not turn at all)."""
-    orders = projector_orders(projector)
-    k = int(np.argmax(np.abs(orders).sum(axis=1)))
-    return np.array([beam_directions_projector(projector, float(w))[k] for w in np.atleast_1d(wavelength_nm)])
+    fan = beam_fan(projector)
+    k = int(np.argmax(np.abs(projector_orders(fan)).sum(axis=1)))
+    return np.array([beam_directions_projector(fan, float(w))[k] for w in np.atleast_1d(wavelength_nm)])
 
 
 def _depth_error_m(z_m: float, baseline_m: np.ndarray, direction: np.ndarray, centroid_px: np.ndarray,
@@ -109,11 +110,11 @@ def _turn_in_baseline_plane(d: np.ndarray, angle_rad: np.ndarray) -> np.ndarray:
 def run_budget(scene: Scene, inputs: BudgetInputs = BudgetInputs()) -> dict:
     """The Monte Carlo of Table 2 for the scene's lit projector's corner
     beam (module doc): per stand-off, each term alone and all together."""
-    from slsim.physics.optics import CameraModel
+    from slsim.config.adapters import camera_model
 
     inputs.check()
     projector = lit_projector(scene)
-    rig, cam = scene.rig, CameraModel.from_scene(scene)
+    rig, cam = scene.rig, camera_model(scene)
     focal = (cam.fx_px, cam.fy_px)
     n = inputs.samples
     rng = np.random.default_rng(np.random.SeedSequence([inputs.seed, 5]))

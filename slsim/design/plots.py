@@ -8,8 +8,7 @@ from pathlib import Path
 from slsim.config.models import Scene
 from slsim.design import sources
 from slsim.physics import radiometry as rad
-from slsim.physics.response import camera_response
-from slsim.physics.sunlight import solar_spectra
+from slsim.config.adapters import camera_response, solar_spectra
 from slsim.products.atomic import committed_files
 from slsim.spectral import load_curve
 

@@ -10,10 +10,9 @@ from slsim.config.models import BeamRow, Projector, Scene
 from slsim.design import geometry as geo
 from slsim.design import noise, sources, thermal
 from slsim.physics import radiometry as rad
-from slsim.physics.optics import CameraModel
-from slsim.physics.response import camera_response
+from slsim.config.adapters import beam_fan, camera_model, camera_response, solar_spectra
 from slsim.physics.sensor import quantisation_noise_e, scene_dark_current_e_per_s, system_gain_dn_per_e
-from slsim.physics.sunlight import solar_spectra, total_irradiance_w_per_m2
+from slsim.physics.sunlight import total_irradiance_w_per_m2
 from slsim.rig import grating_orders, grating_period_nm
 from slsim.spectral.solar import mars_sun_distance_au, solar_total_irradiance_w_per_m2
 
@@ -170,7 +169,7 @@ class Design:
 
 def design(scene: Scene, budget_report: Budget | None = None) -> Design:
     rig = scene.rig
-    f_px = CameraModel.from_scene(scene).fx_px
+    f_px = camera_model(scene).fx_px
     r = rig.slant_range_m
     proj = _primary_projector(scene)
     gamma = _inter_beam_angle_rad(proj)
@@ -213,9 +212,9 @@ def thermal_terms(scene: Scene, projector: Projector) -> dict:
     g = sources.central_dot_geometry(scene, projector)
     z = g.camera_range_m
     # Wavelength drift: the outermost order along the baseline turns most.
-    orders = grating_orders(projector)
+    orders = grating_orders(beam_fan(projector))
     m = float(abs(orders[:, 0]).max()) or 1.0
-    period_x, _ = grating_period_nm(projector)
+    period_x, _ = grating_period_nm(beam_fan(projector))
     dl = projector.wavelength_drift_nm_per_c * projector.temperature_uncertainty_c
     dz = thermal.wavelength_drift_range_error_m(z, rig.baseline_m, m, projector.wavelength_nm, period_x, dl,
                                                 math.radians(projector.toe_in_x_deg))

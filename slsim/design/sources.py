@@ -16,9 +16,8 @@ import numpy as np
 from slsim.config.models import Projector, Scene
 from slsim.physics.photometry import reflectance_per_sr
 from slsim.physics import radiometry as rad
-from slsim.physics.optics import CameraModel
+from slsim.config.adapters import beam_fan, camera_model, rig_mount, solar_spectra, sun_direction
 from slsim.physics.response import CameraResponse
-from slsim.physics.sunlight import solar_spectra, sun_direction
 from slsim.rig import beam_directions_projector, central_ground_point, grating_orders, intersect_plane, rig_pose
 from slsim.spectral import load_curve, resolve_curve
 
@@ -43,12 +42,14 @@ class DotGeometry:
 
 
 def central_dot_geometry(scene: Scene, projector: Projector) -> DotGeometry:
-    pose = rig_pose(scene.rig)
-    dirs_proj = beam_directions_projector(projector)
-    central = int(np.argmin(np.abs(grating_orders(projector)).sum(axis=1)))
+    mount, fan = rig_mount(scene.rig), beam_fan(projector)
+    pose = rig_pose(mount)
+    dirs_proj = beam_directions_projector(fan)
+    central = int(np.argmin(np.abs(grating_orders(fan)).sum(axis=1)))
     d = pose.camera_to_rover @ dirs_proj[central]
     normal = scene.terrain.normal
-    point = intersect_plane(pose.projector_position_m, d[None, :], central_ground_point(scene.rig), normal)[0]
+    ground = central_ground_point(mount)
+    point = intersect_plane(pose.projector_position_m, d[None, :], ground, normal)[0]
     if not np.all(np.isfinite(point)):
         raise ValueError(f"projector {projector.name!r}: central beam never meets the ground")
     to_cam = pose.camera_position_m - point
@@ -86,7 +87,7 @@ def laser_spot(scene: Scene, projector: Projector, geometry: DotGeometry) -> Las
     div = projector.divergence_mrad * 1e-3
     wx = rad.beam_radius_m(projector.waist_radius_x_mm * 1e-3, div, geometry.projector_range_m)
     wy = rad.beam_radius_m(projector.waist_radius_y_mm * 1e-3, div, geometry.projector_range_m)
-    box_x, box_y = CameraModel.from_scene(scene).footprint_m(geometry.camera_range_m)
+    box_x, box_y = camera_model(scene).footprint_m(geometry.camera_range_m)
     return LaserSpot(p, wx, wy, rad.gaussian_peak_irradiance_w_per_m2(p, wx, wy),
                      rad.gaussian_box_average_irradiance_w_per_m2(p, wx, wy, box_x, box_y))
 
@@ -107,7 +108,7 @@ def sun_rate_e_per_s(scene: Scene, geometry: DotGeometry, response: CameraRespon
         # Isotropic sky seen by a plane tilted by the slope: (1 + cos s) / 2 (Lambertian).
         view = (1.0 + math.cos(math.radians(scene.terrain.slope_deg))) / 2.0
         radiance = radiance + albedo * view * spectra.diffuse_horizontal(wl) / math.pi
-    return CameraModel.from_scene(scene).etendue_m2_sr() * rad.integrate(radiance * response.electrons_per_joule(wl), wl)
+    return camera_model(scene).etendue_m2_sr() * rad.integrate(radiance * response.electrons_per_joule(wl), wl)
 
 
 def laser_rate_e_per_s(scene: Scene, projector: Projector, geometry: DotGeometry, spot: LaserSpot,
@@ -120,7 +121,7 @@ def laser_rate_e_per_s(scene: Scene, projector: Projector, geometry: DotGeometry
     albedo = resolve_curve(surface.albedo)(wl)
     radiance_per_w = reflectance_per_sr(surface, geometry.laser_incidence_deg, geometry.emission_deg,
                                         geometry.laser_phase_deg, albedo) * g
-    return (CameraModel.from_scene(scene).etendue_m2_sr() * spot.pixel_mean_irradiance_w_per_m2
+    return (camera_model(scene).etendue_m2_sr() * spot.pixel_mean_irradiance_w_per_m2
             * rad.integrate(radiance_per_w * response.electrons_per_joule(wl), wl))
 
 
@@ -140,4 +141,4 @@ def led_rate_e_per_s(scene: Scene, response: CameraResponse) -> float:
     rel = shape(wl)
     spectral = rel / rad.integrate(rel, wl) * led_irradiance_w_per_m2(scene)
     albedo = resolve_curve(scene.terrain.surface.albedo)(wl)
-    return CameraModel.from_scene(scene).etendue_m2_sr() * rad.integrate(albedo * spectral / math.pi * response.electrons_per_joule(wl), wl)
+    return camera_model(scene).etendue_m2_sr() * rad.integrate(albedo * spectral / math.pi * response.electrons_per_joule(wl), wl)

@@ -123,17 +123,17 @@ def calibration_from_scene(scene: Scene, rows_d: int = DEFAULT_ROWS_D) -> Bumper
     """The calibration of ``scene``'s rig on its flat terrain plane: every
     projector's dots where they meet the plane, through the lens model; dd
     from Eq. 8 at the rig's slant range for ``hazard.min_obstacle_height_m``."""
-    from slsim.physics.optics import CameraModel
+    from slsim.config.adapters import beam_fan, camera_model, rig_mount, terrain_plane
     from slsim.physics.triangulation import min_disparity_px
-    from slsim.rig import beam_directions_rover, intersect_plane, rig_pose, terrain_plane
+    from slsim.rig import beam_directions_rover, intersect_plane, rig_pose
 
     if scene.hazard is None:
         raise ValueError(f"{scene.name}: no hazard section (min_obstacle_height_m sets the detector's dd)")
-    camera, pose = CameraModel.from_scene(scene), rig_pose(scene.rig)
+    camera, pose = camera_model(scene), rig_pose(rig_mount(scene.rig))
     p0, normal = terrain_plane(scene)
     dots = []
     for projector in scene.projectors:
-        flat = intersect_plane(pose.projector_position_m, beam_directions_rover(projector, pose), p0, normal)
+        flat = intersect_plane(pose.projector_position_m, beam_directions_rover(beam_fan(projector), pose), p0, normal)
         dots.append(camera.distort(camera.project(pose.to_camera(flat))))
     expected = np.vstack(dots)
     expected = expected[np.all(np.isfinite(expected), axis=1)]

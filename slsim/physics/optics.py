@@ -1,7 +1,8 @@
 """The camera model: intrinsics, pixel <-> ray, distortion, vignetting, etendue.
 
 One value object, :class:`CameraModel`, built once from a scene's camera
-(:meth:`CameraModel.from_scene`) and used by design, render and camera alike.
+(:func:`slsim.config.adapters.camera_model`) and used by design, render and
+camera alike. It holds plain SI numbers and knows nothing of scene files.
 
 Conventions
 -----------
@@ -36,7 +37,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from slsim.config.models import Distortion, Scene
+
+
+@dataclass(frozen=True)
+class LensDistortion:
+    """Brown-Conrady coefficients on normalised coordinates (OpenCV order;
+    the forward model is in the module doc) [BROWN1966]."""
+
+    k1: float = 0.0
+    k2: float = 0.0
+    k3: float = 0.0
+    p1: float = 0.0
+    p2: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -49,13 +61,7 @@ class CameraModel:
     pixel_pitch_x_m: float
     pixel_pitch_y_m: float
     f_number: float
-    distortion: Distortion | None = None
-
-    @classmethod
-    def from_scene(cls, scene: Scene) -> "CameraModel":
-        s, lens = scene.camera.sensor, scene.camera.lens
-        return cls(s.width_px, s.height_px, lens.focal_length_mm * 1e-3, s.pixel_pitch_x_um * 1e-6,
-                   s.pixel_pitch_y_um * 1e-6, lens.f_number, scene.render.distortion)
+    distortion: LensDistortion | None = None
 
     # ------------------------------------------------------------------ intrinsics
     @property

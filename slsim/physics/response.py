@@ -6,7 +6,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from slsim.config.models import Scene
 from slsim.physics import radiometry as rad
 from slsim.spectral import Curve, resolve_curve, shifted_curve
 
@@ -25,11 +24,13 @@ class CameraResponse:
         return rad.electrons_per_joule(wl, self.quantum_efficiency(wl), self.filter(wl), self.lens(wl))
 
 
-def camera_response(scene: Scene, filter_shift_nm: float = 0.0) -> CameraResponse:
-    """The scene's camera chain; ``filter_shift_nm`` moves its band-pass
-    filter along the wavelength axis, keeping its shape (a filter made
-    for a laser line that much longer)."""
-    cam = scene.camera
-    return CameraResponse(resolve_curve(cam.sensor.quantum_efficiency),
-                          shifted_curve(resolve_curve(cam.filter), filter_shift_nm),
-                          resolve_curve(cam.lens.transmission))
+def chain_response(quantum_efficiency: float | str, filter: float | str, lens: float | str,
+                   filter_shift_nm: float = 0.0) -> CameraResponse:
+    """A camera chain from three curve references (a flat number or a
+    spectrum name, :func:`slsim.spectral.resolve_curve`): the sensor's QE,
+    the band-pass filter and the lens transmission. ``filter_shift_nm``
+    moves the filter along the wavelength axis, keeping its shape (a
+    filter made for a laser line that much longer)."""
+    return CameraResponse(resolve_curve(quantum_efficiency),
+                          shifted_curve(resolve_curve(filter), filter_shift_nm),
+                          resolve_curve(lens))

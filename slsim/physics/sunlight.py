@@ -1,6 +1,9 @@
-"""The scene's Sun: direction and spectra at the surface [W m^-2 nm^-1].
+"""The Sun at a body's surface: direction and spectra [W m^-2 nm^-1].
 
-Angles: ``Sun.elevation_deg`` above the local horizontal, ``azimuth_deg``
+Plain inputs (:class:`SunSource`); :mod:`slsim.config.adapters` builds them
+from a scene's ``environment``.
+
+Angles: ``elevation_deg`` above the local horizontal, ``azimuth_deg``
 from the rover's forward axis (+y), **clockwise** seen from above (towards
 +x, the rover's right) -- the compass convention. Note that the rig's
 ``yaw_deg`` turns the other way (counter-clockwise, the mathematical
@@ -15,11 +18,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from slsim.config.models import Scene, Sun
 from slsim.physics import radiometry as rad
 from slsim.spectral import Curve
 from slsim.spectral.registry import make_sd
-from slsim.spectral.solar import sd_astm_g173, sd_sun_blackbody, spectrl2_irradiance, sun_distance_au
+from slsim import constants as k
+from slsim.spectral.solar import (Spectrl2Atmosphere, sd_astm_g173, sd_sun_blackbody, spectrl2_irradiance,
+                                  sun_distance_au)
 
 #: Spectra computed for the Earth's surface under its atmosphere: refused
 #: on airless bodies and on Mars.
@@ -36,12 +40,32 @@ G173_INCIDENCE_DEG = G173_SUN_ZENITH_DEG - G173_TILT_DEG
 G173_GROUND_ALBEDO = 0.2
 
 
-def sun_direction(sun: Sun | None) -> np.ndarray | None:
+#: Spectra :func:`surface_spectra` can give.
+SPECTRA = ("blackbody", "astm_g173_extraterrestrial") + TERRESTRIAL_SPECTRA
+
+
+def sun_direction_rover(elevation_deg: float, azimuth_deg: float) -> np.ndarray:
     """Unit vector towards the Sun in the rover frame (conventions above)."""
-    if sun is None:
-        return None
-    el, az = math.radians(sun.elevation_deg), math.radians(sun.azimuth_deg)
+    el, az = math.radians(elevation_deg), math.radians(azimuth_deg)
     return np.array([math.cos(el) * math.sin(az), math.cos(el) * math.cos(az), math.sin(el)])
+
+
+@dataclass(frozen=True)
+class SunSource:
+    """The Sun as a source at a body's surface.
+
+    ``spectrum`` is one of :data:`SPECTRA`; ``body`` 'earth', 'moon' or
+    'mars'. ``distance_au`` overrides the body's heliocentric distance at
+    ``orbit_position``; ``atmosphere`` is used only by ``spectrl2``.
+    """
+
+    body: str
+    elevation_deg: float
+    spectrum: str = "blackbody"
+    temperature_k: float = k.SOLAR_EFFECTIVE_TEMPERATURE_K
+    distance_au: float | None = None
+    orbit_position: str = "mean"
+    atmosphere: Spectrl2Atmosphere = Spectrl2Atmosphere()
 
 
 @dataclass(frozen=True)
@@ -68,20 +92,19 @@ def g173_diffuse_horizontal(direct_normal: np.ndarray, global_tilted: np.ndarray
     return np.clip((diffuse_tilted - ground) / ((1 + math.cos(b)) / 2 + rho * (1 - math.cos(b)) / 2), 0.0, None)
 
 
-def solar_spectra(scene: Scene) -> SolarSpectra | None:
-    """The scene's Sun as direct-normal and diffuse-horizontal spectra.
+def surface_spectra(sun: SunSource) -> SolarSpectra:
+    """The Sun as direct-normal and diffuse-horizontal spectra.
 
     ``blackbody`` and ``astm_g173_extraterrestrial`` scale with the inverse
     square of the body's heliocentric distance; the terrestrial spectra
     (ASTM G173 direct/global, SPECTRL2) hold only on Earth and are refused
     elsewhere.
     """
-    sun = scene.environment.sun
-    if sun is None:
-        return None
-    body = scene.environment.body
+    body = sun.body
+    if sun.spectrum not in SPECTRA:
+        raise ValueError(f"Sun spectrum {sun.spectrum!r} is not one of {SPECTRA}")
     if sun.spectrum in TERRESTRIAL_SPECTRA and body != "earth":
-        raise ValueError(f"environment.sun.spectrum: {sun.spectrum!r} is a spectrum under the Earth's "
+        raise ValueError(f"Sun spectrum {sun.spectrum!r} is a spectrum under the Earth's "
                          f"atmosphere; on the {body} use blackbody or astm_g173_extraterrestrial")
     distance = sun.distance_au or sun_distance_au(body, sun.orbit_position)
     if sun.spectrum == "blackbody":

@@ -57,10 +57,10 @@ def bumper_region(scene: Scene) -> tuple[int, int, int, int]:
 def pixl_region(scene: Scene) -> tuple[int, int, int, int]:
     """The bounding box of the union of the lit grid's location maps (x0, y0, x1, y1), inclusive."""
     from slsim.perception.pixl_identify import location_maps
-    from slsim.physics.optics import CameraModel
+    from slsim.config.adapters import camera_model
     from slsim.pipeline.pixl import design_calibration
 
-    camera = CameraModel.from_scene(scene)
+    camera = camera_model(scene)
     maps = location_maps(design_calibration(scene, camera, PIXL_RANGE_M, PIXL_SPOT_RADIUS_PX), camera)
     rows, cols = np.nonzero(maps.maps.any(axis=0))
     if not rows.size:
@@ -85,14 +85,14 @@ def motion_smear_px(scene: Scene, motion_blur_s: float | None) -> float:
     ``motion_blur_s`` while the rover drives at ``traverse.speed_m_per_s``
     (a hand drive: its ``max_speed_m_per_s``) [px]: the largest motion of the ground point seen at the sensor's
     corners and centre (0 for a still frame)."""
-    from slsim.physics.optics import CameraModel
-    from slsim.rig import rig_pose, terrain_plane
+    from slsim.config.adapters import camera_model, rig_mount, terrain_plane
+    from slsim.rig import rig_pose
 
     tr = scene.traverse
     speed = tr.max_speed_m_per_s if tr.drive == "hand" else tr.speed_m_per_s
     if not motion_blur_s or speed == 0:
         return 0.0
-    camera, pose = CameraModel.from_scene(scene), rig_pose(scene.rig)
+    camera, pose = camera_model(scene), rig_pose(rig_mount(scene.rig))
     p0, normal = terrain_plane(scene)
     w, h = camera.width_px, camera.height_px
     uv = np.array([[0.5, 0.5], [w - 0.5, 0.5], [0.5, h - 0.5], [w - 0.5, h - 0.5], [w / 2, h / 2]])

@@ -116,6 +116,7 @@ class FrameMaker:
 
     def __init__(self, scene: Scene, request: DatasetRequest, retuned: tuple = ()):
         from slsim.rig import rig_pose
+        from slsim.config.adapters import rig_mount
         from slsim.world import WorldBuilder
 
         self.scene, self.request, self.retuned = scene, request, tuple(retuned)
@@ -126,7 +127,7 @@ class FrameMaker:
         self.rs = None
         self.segment: int | None = None
         self._labels: dict[tuple[int | None, int], HazardLabel] = {}
-        self.body_pose = rig_pose(scene.rig)
+        self.body_pose = rig_pose(rig_mount(scene.rig))
         #: Where the rover is at each frame (:mod:`slsim.pipeline.drive`).
         self.drive = Drive(scene)
         #: Night frames lit by the beams alone build only the ground their

@@ -69,8 +69,9 @@ def dots_lead_m(scene: Scene) -> tuple[float, float]:
     """(across, ahead): where the central beam meets flat ground in the
     rover frame [m]."""
     from slsim.rig import rig_pose
+    from slsim.config.adapters import rig_mount
 
-    pose = rig_pose(scene.rig)
+    pose = rig_pose(rig_mount(scene.rig))
     axis = pose.camera_to_rover[:, 2]
     t = -pose.projector_position_m[2] / axis[2]
     p = pose.projector_position_m + t * axis

@@ -74,7 +74,8 @@ def frame_polygon(scene: Scene, body_pose, rover: RoverPose, drive_m: float, ste
     reach the floor."""
     from slsim.render.builder import beam_state
     from slsim.render.motion import translated_pose
-    from slsim.rig import intersect_plane, terrain_plane
+    from slsim.rig import intersect_plane
+    from slsim.config.adapters import terrain_plane
 
     pose = posed_rig(body_pose, rover)
     poses = [pose] + ([translated_pose(pose, drive_m, rover.heading_deg, rover.pitch_deg)] if drive_m else [])

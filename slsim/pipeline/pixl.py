@@ -31,7 +31,8 @@ from slsim.perception.pixl_instrument import BeamLine, PixlCalibration
 from slsim.perception.pixl_spots import difference_image
 from slsim.products.passes import projector_pass_name
 from slsim.products.truth import DotTruth
-from slsim.rig import RigPose, beam_directions_projector, grating_orders, lit_projector, rig_pose
+from slsim.rig import RigPose, beam_directions_projector, grating_orders, rig_pose
+from slsim.config.adapters import beam_fan, lit_projector, rig_mount
 
 
 def bench_scene(scene: Scene, target: dict | None = None, tilt_deg: float = 0.0, daylight: bool = False,
@@ -72,7 +73,7 @@ def design_calibration(scene: Scene, camera, depth_range_m: tuple[float, float],
     it and the location maps of the calibration frames use it."""
     projector = lit_projector(scene)
     b = scene.rig.baseline_m if baseline_m is None else baseline_m
-    d = beam_directions_projector(projector)
+    d = beam_directions_projector(beam_fan(projector))
     beams = tuple(BeamLine(b, 0.0, math.atan2(-v[0], v[2]), math.atan2(-v[1], v[2])) for v in d)
     return PixlCalibration(projector.name, beams, (camera.fx_px, camera.fy_px), tuple(camera.principal_point_px),
                            tuple(depth_range_m), float(spot_radius_px))
@@ -83,7 +84,7 @@ def check_calibration(calibration: PixlCalibration, scene: Scene, camera) -> Non
     grid, another beam count, or another camera (focal lengths, principal
     point); ValueError naming what differs."""
     projector = lit_projector(scene)
-    n = len(grating_orders(projector))
+    n = len(grating_orders(beam_fan(projector)))
     if calibration.projector != projector.name:
         raise ValueError(f"--calibration: it is of the {calibration.projector!r} grid; scene {scene.name!r} "
                          f"lights {projector.name!r}")
@@ -131,7 +132,7 @@ class PixlBench:
         self.rs = RenderScene(scene, build_world(scene))
         self.camera = self.rs.camera
         self.detector = DetectorModel.from_scene(scene)
-        self.home = rig_pose(scene.rig)
+        self.home = rig_pose(rig_mount(scene.rig))
 
     def pose(self, depth_m: float = 0.0, lateral_m: tuple[float, float] = (0.0, 0.0)) -> RigPose:
         """The instrument moved by (lateral x, lateral y, -depth) in the home

@@ -34,7 +34,7 @@ from slsim.perception.pixl_identify import LocationMaps, location_maps
 from slsim.perception.pixl_instrument import TIP_OFFSET_M, BeamLine, PixlCalibration
 from slsim.perception.pixl_ranging import measure
 from slsim.pipeline.pixl import PixlBench, bench_scene, design_calibration
-from slsim.rig import lit_projector
+from slsim.config.adapters import lit_projector
 
 #: Working ranges of [SEED001] Sec III, stand-off from the tip [m]: the
 #: dense grid 20-40 mm (Fig. 9), the sparse grid 20-100 mm (Fig. 10).

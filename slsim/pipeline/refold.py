@@ -44,7 +44,7 @@ from slsim.config.models import Scene
 from slsim.design.sources import central_dot_geometry
 from slsim.physics import radiometry as rad
 from slsim.physics.hapke import radiance_factor
-from slsim.physics.response import camera_response
+from slsim.config.adapters import camera_response
 from slsim.render.response import BROADBAND_NM
 from slsim.spectral import resolve_curve
 

@@ -29,6 +29,7 @@ import numpy as np
 from slsim.config.models import Scene
 from slsim.physics.optics import CameraModel
 from slsim.rig import beam_directions_projector
+from slsim.config.adapters import beam_fan
 
 #: Bands that would cover more than this share of the frame are dropped:
 #: the ambient frame is then sampled uniformly (a dot grid whose epipolar
@@ -66,7 +67,7 @@ def beam_rows_and_columns(scene: Scene, camera: CameraModel, ranges_m: tuple[flo
     rows, ends = [], ([], [])
     b = scene.rig.baseline_m
     for proj in scene.projectors:
-        d = beam_directions_projector(proj)  # projector frame = camera orientation
+        d = beam_directions_projector(beam_fan(proj))  # projector frame = camera orientation
         with np.errstate(divide="ignore", invalid="ignore"):
             _, v = camera.pixels(0.0, d[:, 1] / d[:, 2])
             for t, out in zip(ranges_m, ends):

@@ -38,8 +38,7 @@ import numpy as np
 from slsim.config.models import Projector, Scene
 from slsim.physics import radiometry as rad
 from slsim.physics.optics import CameraModel
-from slsim.physics.response import camera_response
-from slsim.physics.sunlight import solar_spectra
+from slsim.config.adapters import beam_fan, camera_response, solar_spectra
 from slsim.products.passes import LEDS, SKY, SUN, projector_pass_name
 from slsim.render.bands import Bands, ambient_bands, band_rows, clip_bands
 from slsim.render.film import RenderGrid
@@ -112,7 +111,7 @@ def beam_powers_w(projector: Projector) -> np.ndarray:
 
 
 def beam_state(projector: Projector, pose: RigPose) -> BeamState:
-    d = beam_directions_rover(projector, pose)
+    d = beam_directions_rover(beam_fan(projector), pose)
     # Transverse axis u: camera x projected perpendicular to each beam.
     cam_x = pose.camera_to_rover[:, 0]
     u = cam_x - (d @ cam_x)[:, None] * d

@@ -22,6 +22,7 @@ import math
 
 from slsim.config.models import Scene
 from slsim.physics.optics import CameraModel
+from slsim.config.adapters import camera_model
 from slsim.products.crop import Crop
 from slsim.products.passes import projector_pass_name
 from slsim.render.builder import ambient_light_spectra
@@ -35,7 +36,7 @@ MARGIN_PX = 4
 def psf_reach_px(scene: Scene, camera: CameraModel | None = None) -> int:
     """The largest kernel radius of the scene's passes [px of p_x, rounded
     up to whole rows of p_y]; 0 without a PSF."""
-    camera = camera or CameraModel.from_scene(scene)
+    camera = camera or camera_model(scene)
     bands = {g: broadband_srf(scene, light) for g, light in ambient_light_spectra(scene).items()}
     bands.update({projector_pass_name(p): laser_srf(scene, p) for p in scene.projectors})
     stage = PsfStage.for_scene(scene, camera, bands)
@@ -52,7 +53,7 @@ def grown_crop(scene: Scene, region_px: tuple[int, int, int, int], extra_px: int
     reach, ``extra_px`` (the caller's: motion smear) and
     :data:`MARGIN_PX`, clipped to the sensor and aligned for the keyed
     noise (:meth:`Crop.around`)."""
-    camera = camera or CameraModel.from_scene(scene)
+    camera = camera or camera_model(scene)
     g = psf_reach_px(scene, camera) + int(math.ceil(extra_px)) + MARGIN_PX
     x0, y0, x1, y1 = region_px
     return Crop.around(x0 - g, y0 - g, x1 + g, y1 + g, camera.width_px, camera.height_px)

@@ -29,6 +29,7 @@ from slsim.render.scene import RenderScene
 from slsim.render.film import add_tile, window_of
 from slsim.render.psf import ownership_masks
 from slsim.rig import RigPose, central_ground_point, intersect_plane
+from slsim.config.adapters import rig_mount
 
 
 def translated_pose(pose: RigPose, displacement_m: float, heading_deg: float = 0.0,
@@ -79,7 +80,9 @@ def ground_flow_px(rs: RenderScene, displacement_m: float, heading_deg: float = 
     mid-exposure; (H, W, 2) over the rendered crop. The ground plane is ``ground_plane`` (point,
     normal) or the scene's terrain plane."""
     cfg, camera = rs.cfg, rs.camera
-    p0, normal = ground_plane if ground_plane is not None else (central_ground_point(cfg.rig), cfg.terrain.normal)
+    if ground_plane is None:
+        ground_plane = central_ground_point(rig_mount(cfg.rig)), cfg.terrain.normal
+    p0, normal = ground_plane
     d = rs.crop.of(camera.pixel_rays()).reshape(-1, 3) @ rs.pose.camera_to_rover.T  # the rendered pixels
     pts = intersect_plane(rs.pose.camera_position_m, d, p0, normal)
     px = lambda pose: camera.project(pose.to_camera(pts))  # noqa: E731

@@ -61,7 +61,8 @@ def cast_dots(render_scene, projector: Projector, ground_plane: tuple[np.ndarray
     wheel plane on a traverse; by default the scene's terrain plane.
     """
     from slsim.render.builder import beam_state
-    from slsim.rig import intersect_plane, terrain_plane
+    from slsim.rig import intersect_plane
+    from slsim.config.adapters import terrain_plane
 
     rs = render_scene
     p0, normal = terrain_plane(rs.cfg) if ground_plane is None else ground_plane

@@ -20,7 +20,8 @@ import numpy as np
 
 from slsim.config.models import Projector, Scene
 from slsim.physics import radiometry as rad
-from slsim.physics.response import CameraResponse, camera_response
+from slsim.physics.response import CameraResponse
+from slsim.config.adapters import camera_response
 
 #: Broadband SRF grid [nm] (silicon responds 300-1150 nm).
 BROADBAND_NM = np.arange(300.0, 1200.0 + 0.5, 1.0)

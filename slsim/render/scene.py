@@ -34,8 +34,7 @@ import numpy as np
 
 from slsim.config.models import Scene
 from slsim.interrupts import native_section
-from slsim.physics.optics import CameraModel
-from slsim.physics.sunlight import sun_direction
+from slsim.config.adapters import camera_model, rig_mount, sun_direction
 from slsim.products.crop import Crop
 from slsim.products.passes import LEDS, SKY, SUN, projector_pass_name
 from slsim.render.builder import RetunedLaser, SceneDictBuilder, beam_state, led_frame, sensor_to_world
@@ -96,7 +95,7 @@ class RenderScene:
         import mitsuba as mi
 
         self.cfg = scene
-        self.camera = CameraModel.from_scene(scene)
+        self.camera = camera_model(scene)
         self.grid = RenderGrid.from_camera(self.camera)
         self.width, self.height = self.camera.width_px, self.camera.height_px
         #: The sensor window the passes are (:class:`~slsim.products.crop.Crop`;
@@ -121,7 +120,7 @@ class RenderScene:
         psf = scene.camera.psf
         #: Laser windows are rendered this many times finer per axis (the PSF's supersampling).
         self.supersample = psf.supersample if psf is not None and psf.active and self.dot_windows else 1
-        self.pose = rig_pose(scene.rig)
+        self.pose = rig_pose(rig_mount(scene.rig))
         self.sun_direction_rover = sun_direction(scene.environment.sun)
         self.projectors = {projector_pass_name(p): p for p in scene.projectors}
         #: Retuned laser groups (:class:`~slsim.render.builder.RetunedLaser`) by name.

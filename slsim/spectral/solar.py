@@ -20,14 +20,29 @@ from __future__ import annotations
 
 import functools
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
 from slsim import constants as k
-from slsim.config.models import Atmosphere
 from slsim.spectral.registry import Curve, make_sd
 
 ORBIT_POSITIONS = ("mean", "perihelion", "aphelion")
+
+
+@dataclass(frozen=True)
+class Spectrl2Atmosphere:
+    """SPECTRL2's clear-sky inputs [BIRD1986]. The defaults are ASTM
+    G173-03's reference atmosphere [ASTMG173]: sea-level pressure, 1.42 cm
+    of precipitable water, 0.344 atm-cm of ozone, aerosol optical depth
+    0.084 at 500 nm and a ground albedo of 0.2 (day 172: the June solstice)."""
+
+    surface_pressure_pa: float = 101325.0
+    precipitable_water_cm: float = 1.42
+    ozone_atm_cm: float = 0.344
+    aerosol_turbidity_500nm: float = 0.084
+    ground_albedo: float = 0.2
+    day_of_year: int = 172
 
 
 def mars_sun_distance_au(orbit_position: str = "mean") -> float:
@@ -106,18 +121,17 @@ def sd_astm_g173(name: str) -> Curve:
 
 
 @functools.lru_cache(maxsize=32)
-def spectrl2_irradiance(elevation_deg: float, atmosphere: Atmosphere | None = None
+def spectrl2_irradiance(elevation_deg: float, atmosphere: Spectrl2Atmosphere | None = None
                         ) -> tuple[Curve, Curve]:
     """Direct-normal and diffuse-horizontal spectra from SPECTRL2 (pvlib).
 
     Returns ``(direct_normal, diffuse_horizontal)`` in W m^-2 nm^-1 for a
-    Sun ``elevation_deg`` above the horizon [BIRD1986]; ``atmosphere`` is
-    the scene's :class:`~slsim.config.models.Atmosphere` (defaults when
-    omitted).
+    Sun ``elevation_deg`` above the horizon [BIRD1986], under
+    ``atmosphere`` (:class:`Spectrl2Atmosphere`'s defaults when omitted).
     """
     import pvlib
 
-    atm = atmosphere or Atmosphere()
+    atm = atmosphere or Spectrl2Atmosphere()
     zenith = 90.0 - elevation_deg
     airmass = pvlib.atmosphere.get_relative_airmass(zenith)
     out = pvlib.spectrum.spectrl2(

@@ -11,6 +11,7 @@ import trimesh
 
 from slsim.config.models import Scene, SpectrumRef
 from slsim.rig import central_ground_point
+from slsim.config.adapters import rig_mount
 from slsim.world import targets
 from slsim.world.field import Pit, TerrainField
 from slsim.world.heightfield import grid_mesh
@@ -142,7 +143,7 @@ def _rng(scene: Scene, stream: int) -> np.random.Generator:
 
 
 def _plane_height(scene: Scene):
-    p0, n = central_ground_point(scene.rig), scene.terrain.normal
+    p0, n = central_ground_point(rig_mount(scene.rig)), scene.terrain.normal
     return lambda x, y: p0[2] - (n[0] * (x - p0[0]) + n[1] * (y - p0[1])) / n[2]
 
 
@@ -312,7 +313,7 @@ def _merged_rocks(scene: Scene, rocks: list[tuple[str, str, trimesh.Trimesh, flo
 
 def _pixl_target(scene: Scene) -> list[Body]:
     t = scene.world.target
-    frame = targets.target_frame(central_ground_point(scene.rig), scene.terrain.normal)
+    frame = targets.target_frame(central_ground_point(rig_mount(scene.rig)), scene.terrain.normal)
     surf = scene.terrain.surface
     if t.kind == "edge":
         parts = targets.edge_target(t, surf.albedo)

@@ -128,6 +128,7 @@ class TerrainField:
 
     def __init__(self, scene: Scene, pits=None):
         from slsim.rig import central_ground_point
+        from slsim.config.adapters import rig_mount
 
         tm = scene.world.terrain_mesh
         if tm is None:
@@ -138,7 +139,7 @@ class TerrainField:
         self.tile_cells = max(1, int(round(TILE_M / self.dx)))
         self.tile_m = self.tile_cells * self.dx
         self.patch_cells = self.tile_cells * max(1, int(round(FBM_HALF_M / self.tile_m)))
-        self._p0, self._n = central_ground_point(scene.rig), np.asarray(scene.terrain.normal, float)
+        self._p0, self._n = central_ground_point(rig_mount(scene.rig)), np.asarray(scene.terrain.normal, float)
         self._extra_pits = pits
         self._tiles: OrderedDict = OrderedDict()
         self._patches: OrderedDict = OrderedDict()

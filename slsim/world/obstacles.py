@@ -118,8 +118,9 @@ def dots_offset_m(scene: Scene) -> float:
     the projector's offset from the rover's reference point plus the
     beam's own run across (a yawed rig) [m]."""
     from slsim.rig import rig_pose
+    from slsim.config.adapters import rig_mount
 
-    pose = rig_pose(scene.rig)
+    pose = rig_pose(rig_mount(scene.rig))
     axis = pose.camera_to_rover[:, 2]  # the central beam runs along the optical axis
     t = -pose.projector_position_m[2] / axis[2]
     return float(pose.projector_position_m[0] + t * axis[0])
