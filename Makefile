@@ -47,14 +47,18 @@ test-quick: setup
 	$(PY) -m pytest -q -m "not slow and not render"
 
 # The documentation site (site/), strict: a broken link, a missing page or
-# reference, or a docstring the API pages cannot parse fails the build.
+# reference, or a docstring the API pages cannot parse fails the build. The
+# notebook pages are the notebooks run at their small size
+# (SLSIM_NOTEBOOK_SMALL=1) in build/docs/notebooks/ (docs/hooks/notebooks.py):
+# a cell that raises fails it too.
 DOCS_STAMP := $(VENV)/.slsim-docs-installed
 $(DOCS_STAMP): pyproject.toml | $(STAMP)
 	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[test,docs]'
 	@touch $@
 
 docs: setup $(DOCS_STAMP)
-	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --quiet
+	@echo "docs: running the notebooks (small) and building the site, a few minutes"
+	SLSIM_NOTEBOOK_SMALL=1 NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --quiet
 	@echo "docs: site/index.html"
 
 bench: setup

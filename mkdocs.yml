@@ -24,11 +24,21 @@ markdown_extensions:
   - pymdownx.snippets:
       base_path: ["."]
       check_paths: true
+# The notebook pages are the notebooks executed, small, from a fresh scratch
+# folder (docs/hooks/notebooks.py); a cell that raises fails the build.
+hooks:
+  - docs/hooks/notebooks.py
+exclude_docs: |
+  /hooks/
 plugins:
   - search
   - mkdocs-jupyter:
-      execute: false
       include: ["notebooks/*.ipynb"]
+      execute: true
+      allow_errors: false
+      # Off: the cache is keyed on the notebook alone, so it would show
+      # outputs of older slsim code (and hide its errors).
+      cache: false
   - mkdocstrings:
       default_handler: python
       handlers:

@@ -64,6 +64,13 @@ def test_a_frame_panel_marks_truth_and_detections(tmp_path):
     np.testing.assert_allclose(lines["truth: hidden"], truth[2:3] - 0.5)
     np.testing.assert_allclose(lines["detected"], detected - 0.5)
     assert "1 beam off the image" in top.get_title()
+    legend = [t.get_text() for t in zoom.get_legend().get_texts()]
+    assert legend == ["truth: seen (2)", "truth: hidden (1)", "truth: off the image (1)", "detected (2)"]
+    # The detection marker leaves the dot under it uncovered: no stroke nears the centre.
+    marker = next(ln for ln in zoom.get_lines() if ln.get_label() == "detected").get_marker()
+    a, b = marker.vertices[0::2], marker.vertices[1::2]  # the strokes (MOVETO, LINETO pairs)
+    t = np.clip(np.einsum("ij,ij->i", -a, b - a) / np.einsum("ij,ij->i", b - a, b - a), 0, 1)
+    assert np.hypot(*(a + t[:, None] * (b - a)).T).min() >= 0.3  # nearest point of any stroke to the centre
     assert zoom.get_xlim() == (30 - 6 - 0.5, 130 + 6 + 0.5) and zoom.get_ylim() == (66 + 6 + 0.5, 55 - 6 - 0.5)
     plt.close(fig)
     path = frames_figure([panel, panel], tmp_path / "frames.png")

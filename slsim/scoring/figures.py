@@ -24,7 +24,23 @@ import numpy as np
 #: Marker style per truth class (seed 000 Sec IV's dots as slsim labels them).
 TRUTH_STYLE = {"seen": dict(marker="o", mfc="none", mec="#ff3b30", ms=9, mew=1.4, ls="none"),
                "hidden": dict(marker="x", color="#ff9500", ms=8, mew=1.6, ls="none")}
-DETECTION_STYLE = dict(marker="+", color="#32d7ff", ms=11, mew=1.6, ls="none")
+DETECTION_STYLE = dict(color="#32d7ff", ms=15, mew=1.4, ls="none")
+
+#: A detection's "+" has its arms stop short of the centre (at this fraction
+#: of their length), so the 1-3 px dot it marks stays visible under it.
+DETECTION_GAP = 0.4
+
+#: How the legend names each truth state.
+TRUTH_LABELS = {"seen": "truth: seen", "hidden": "truth: hidden", "off_image": "truth: off the image"}
+
+
+def _open_cross():
+    """The detection marker: a "+" open at its centre (a matplotlib Path)."""
+    from matplotlib.path import Path as MarkerPath
+
+    g = DETECTION_GAP
+    arms = [(0, g), (0, 1), (0, -g), (0, -1), (g, 0), (1, 0), (-g, 0), (-1, 0)]
+    return MarkerPath(arms, [MarkerPath.MOVETO, MarkerPath.LINETO] * 4)
 
 
 def _pyplot():
@@ -66,16 +82,25 @@ def frame_panel(fig, cell, frame_dn: np.ndarray, truth_uv: np.ndarray, visibilit
     for state, style in TRUTH_STYLE.items():
         sel = vis == state
         if np.any(sel):
-            zoom.plot(uv[sel, 0] - 0.5, uv[sel, 1] - 0.5, label=f"truth: {state}", **style)
+            zoom.plot(uv[sel, 0] - 0.5, uv[sel, 1] - 0.5, label=TRUTH_LABELS[state], **style)
+    detection = {**DETECTION_STYLE, "marker": _open_cross()}
     if len(det):
-        zoom.plot(det[:, 0] - 0.5, det[:, 1] - 0.5, label="detected", **DETECTION_STYLE)
+        zoom.plot(det[:, 0] - 0.5, det[:, 1] - 0.5, label="detected", **detection)
     zoom.set_xlim(x0 - 0.5, x1 + 0.5)
     zoom.set_ylim(y1 + 0.5, y0 - 0.5)
     zoom.set_xticks([])
     zoom.set_yticks([])
     for side in zoom.spines.values():
         side.set_color("#32d7ff")
-    zoom.legend(loc="upper center", bbox_to_anchor=(0.5, -0.04), ncol=3, fontsize=7, frameon=False)
+    # Every class is listed with its count, the empty ones too: "hidden (0)" says none was.
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], label=f"{TRUTH_LABELS[state]} ({int(np.sum(vis == state))})", **style)
+               for state, style in TRUTH_STYLE.items()]
+    handles += [Line2D([], [], ls="none", label=f"{TRUTH_LABELS['off_image']} ({off})"),
+                Line2D([], [], label=f"detected ({len(det)})", **detection)]
+    zoom.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.04), ncol=2, fontsize=7,
+                frameon=False, handlelength=1.2)
     return top, zoom
 
 
