@@ -1,5 +1,5 @@
-"""``slsim unknowns``, ``slsim fit-power``, ``slsim fit`` and ``slsim
-screen``: the inputs of a scene that no seed paper gives, with their
+"""``slsim unknowns``, ``slsim fit-power``, ``slsim fit``, ``slsim
+fit-labels`` and ``slsim screen``: the inputs of a scene that no seed paper gives, with their
 priors, sources and status; their screening and their fit to seed 000's
 field counts (README, "Field validation")."""
 
@@ -127,6 +127,32 @@ def fit_power(
                    f"{c.obstacle_accuracy:.3f}, false alarms {c.false_alarm_rate:.3f}, F1 {c.f1:.3f}")
     if out is not None:
         typer.echo(f"fit: {out / 'fit.json'}\nplot: {result['plot']}")
+
+
+@app.command("fit-labels")
+def fit_labels(
+    run: Path = typer.Argument(..., metavar="FIG13_OUT", help="A finished `slsim fig13 -o FIG13_OUT` run.",
+                               show_default=False),
+    as_json: bool = JsonOpt,
+) -> None:
+    """Fit the labeller's miss rate per end (seed 000's hand labels at the
+    transitions, slsim.scoring.labelling) to the night and day 1.2 m counts
+    of a finished fig13 run's verdicts, and predict the held-out 0.7 m day
+    condition with it. Nothing is rendered or detected again."""
+    from slsim.pipeline.label_fit import fit_labeller, table
+
+    try:
+        result = fit_labeller(run)
+    except ValueError as exc:
+        _fail(str(exc))
+    if as_json:
+        _print_json(result)
+        return
+    f = result["fit"]
+    low, high = (f"{v:.3g}" if v is not None else end for v, end in zip(f["interval"], ("0", "1")))
+    typer.echo(f"labeller's miss rate per end, fitted to {', '.join(result['fitted_to'])}: {f['best']:.3g} "
+               f"[{low}, {high}] ({100 * f['level']:g} %; 0 and 1 are the ends of its range)")
+    typer.echo(table(result))
 
 
 def _rendered_grid(specs: list[str]) -> dict[str, list[float]]:
