@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from slsim.products.dataset import read_finished_set
-from slsim.scoring.agreement import fisher_p_value
+from slsim.scoring.agreement import Agreement
 from slsim.scoring.confusion import PAPER_FIG13
 from slsim.scoring.labelling import expected_confusion, fit_miss_rate, rounded_confusion
 
@@ -49,11 +49,11 @@ def condition_frames(run: Path, name: str) -> tuple[np.ndarray, np.ndarray]:
 def _agreement(name: str, truth, predicted, q: float) -> dict:
     c, paper = rounded_confusion(truth, predicted, q), PAPER_FIG13[name]
     tp, fn, fp, tn = expected_confusion(truth, predicted, q)
-    p_acc = fisher_p_value(c.tp, c.tp + c.fn, paper.tp, paper.tp + paper.fn)
-    p_fa = fisher_p_value(c.fp, c.fp + c.tn, paper.fp, paper.fp + paper.tn)
+    agreement = Agreement(c, paper)
+    acc, fa = agreement.obstacle_accuracy(), agreement.false_alarm_rate()
     return {"expected": {"tp": tp, "fn": fn, "fp": fp, "tn": tn}, "slsim": c.to_dict(), "paper": paper.to_dict(),
-            "obstacle_accuracy_p_value": p_acc, "false_alarm_rate_p_value": p_fa,
-            "agrees": bool(p_acc >= 0.05 and p_fa >= 0.05), "fitted": name in FITTED}
+            "obstacle_accuracy_p_value": acc["p_value"], "false_alarm_rate_p_value": fa["p_value"],
+            "agrees": bool(acc["agrees"] and fa["agrees"]), "fitted": name in FITTED}
 
 
 def fit_labeller(run: Path, grid=np.linspace(0.0, 1.0, 41)) -> dict:

@@ -89,11 +89,10 @@ def log_likelihood(field: Confusion, truth, predicted, q: float) -> float:
     verdicts ``predicted``, labelled at miss rate ``q``: the posterior
     predictive law of :mod:`slsim.scoring.likelihood`, with the expected
     counts in place of the simulated ones."""
-    from slsim.scoring.likelihood import predictive_log_pmf
+    from slsim.scoring.likelihood import simulated_log_likelihood
 
     tp, fn, fp, tn = expected_confusion(truth, predicted, q)
-    return (predictive_log_pmf(field.tp, field.tp + field.fn, tp, tp + fn)
-            + predictive_log_pmf(field.fp, field.fp + field.tn, fp, fp + tn))
+    return simulated_log_likelihood(field, Confusion(tp=tp, tn=tn, fp=fp, fn=fn))  # counts need not be whole
 
 
 def fit_miss_rate(conditions: dict, field: dict, grid=np.linspace(0.0, 1.0, 41), level: float = 0.95):
