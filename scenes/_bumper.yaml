@@ -74,6 +74,12 @@ hazard:
   # Swath the 11 dots span at 1.2 m (10 x 1.522 deg); seed 000 gives no w.
   swath_width_m: 0.30
   contrast_threshold: 2.0
+  # Seed 000's obstacles were "hand labeled in images" (Sec V), its labels
+  # at the transitions "have great uncertainty" (Sec VI): scoring against
+  # the paper models that labeller on slsim's geometric label
+  # (slsim.scoring.labelling). Both values: unknowns below; neither
+  # changes a frame, so `slsim fit-labels` refits them on a finished run.
+  hand_label: {miss_rate_per_end: 0.08, min_contact_m: 0.03}
 
 world:
   seed: 2
@@ -167,3 +173,18 @@ unknowns:
     fields: [camera.speckle.contrast]
     prior: [0.1, 1.0]
     source: Goodman (2007) Speckle Phenomena in Optics, Ch. 4-5 -- 1 for fully developed polarised speckle, 0.71 depolarised, less where the surface is smooth at the wavelength scale or the line is broad
+  - name: label_miss_rate
+    fields: [hazard.hand_label.miss_rate_per_end]
+    prior: [0.0, 0.4]
+    source: seed 000 Sec VI -- "many false negative errors stemmed from labeling at the transition between clear ground terrain and rock obstacles. These labels have great uncertainty"; a frame early or late per end, from never (0) to four ends in ten
+    status: inferred
+    fitted_to: [bumper_night_1p2m, bumper_day_1p2m]
+    interval: [0.0, 0.4]
+  - name: label_contact_height
+    fields: [hazard.hand_label.min_contact_m]
+    unit: m
+    prior: [0.0, 0.06]
+    source: seed 000 labelled in the images (Sec V), where a dot a few mm up a rock bedded in 6-13 mm pea gravel sits where it would on the ground; from the rock's foot (0, the geometric label) to 6 cm, where Eq. 8 has moved the dot 9 px at 1.2 m, half the 20 px spacing
+    status: inferred
+    fitted_to: [bumper_night_1p2m, bumper_day_1p2m]
+    interval: [0.0, 0.06]

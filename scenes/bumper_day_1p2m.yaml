@@ -18,6 +18,12 @@ protocol:
 # at obstacles, reversing and weaving past them (slsim.pipeline.drive).
 traverse:
   drive: hand
+# Seed 000 Fig. 13's day 1.2 m test saw an obstacle in 147 of its 629
+# frames (23 %). Under the hand drive a share of 0.27 of the path puts the
+# dots on one in 149 of 629 frames (seed 0; the night's 0.35 gives 451 of
+# 1,544, its 444).
+world:
+  obstacles: {share: 0.27}
 # Each day test's Sun is an unknown: seed 000 gives neither date nor time.
 unknowns:
   - name: sun_elevation

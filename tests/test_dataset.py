@@ -126,13 +126,14 @@ def _ray_distances(mesh, origins: np.ndarray, dirs: np.ndarray) -> np.ndarray:
     return out
 
 
-def _beams_hit(mesh, rover_y_m: float, fan_deg: float = 1.522, beams: int = 11) -> bool:
-    """Whether any of the bumper's beams meets ``mesh`` with the rover at
-    ``rover_y_m``, worked out here: the projector 0.26 m right of the
-    camera, which stands r cos(theta) = 1.2 cos 28 deg above flat ground;
-    the central beam along (0, sin theta, -cos theta); beam m turned by
-    m x 1.522 deg about the camera's y axis (grating orders: sin a_m =
-    m sin a_1); cast in numpy, not by the renderer."""
+def _beam_heights(mesh, rover_y_m: float, fan_deg: float = 1.522, beams: int = 11) -> np.ndarray:
+    """Height above the flat ground at which each of the bumper's beams
+    meets ``mesh`` with the rover at ``rover_y_m`` (NaN: it misses),
+    worked out here: the projector 0.26 m right of the camera, which
+    stands r cos(theta) = 1.2 cos 28 deg above flat ground; the central
+    beam along (0, sin theta, -cos theta); beam m turned by m x 1.522 deg
+    about the camera's y axis (grating orders: sin a_m = m sin a_1); cast
+    in numpy, not by the renderer."""
     theta = math.radians(28.0)
     z_axis = np.array([0.0, math.sin(theta), -math.cos(theta)])
     x_axis = np.array([1.0, 0.0, 0.0])
@@ -140,7 +141,13 @@ def _beams_hit(mesh, rover_y_m: float, fan_deg: float = 1.522, beams: int = 11) 
     s1 = math.sin(math.radians(fan_deg))
     dirs = np.array([m * s1 * x_axis + math.sqrt(1 - (m * s1) ** 2) * z_axis
                      for m in range(-(beams // 2), beams // 2 + 1)])
-    return bool(np.isfinite(_ray_distances(mesh, np.repeat(origin[None], beams, 0), dirs)).any())
+    t = _ray_distances(mesh, np.repeat(origin[None], beams, 0), dirs)
+    return np.where(np.isfinite(t), origin[2] + np.where(np.isfinite(t), t, 0.0) * dirs[:, 2], np.nan)
+
+
+def _beams_hit(mesh, rover_y_m: float) -> bool:
+    """Whether any of the bumper's beams meets ``mesh`` (:func:`_beam_heights`)."""
+    return bool(np.isfinite(_beam_heights(mesh, rover_y_m)).any())
 
 
 def test_hazard_labels_follow_a_hand_placed_rock(renderer, tmp_path, scene_dir):
@@ -150,7 +157,8 @@ def test_hazard_labels_follow_a_hand_placed_rock(renderer, tmp_path, scene_dir):
     * the paper's label: frame k is an obstacle frame when a beam (cast
       here from the rig's geometry) meets the rock, whose top
       stands >= 0.1 m; a transition when the rover 5 cm ahead or back
-      would be labelled otherwise;
+      would be labelled otherwise; its contact, the height of the highest
+      point a beam meets the rock at;
     * the swath label: the rock's surface stands >= 0.1 m somewhere in the
       swath -- across the dots' flat-ground span, along 0.2 m centred on
       the dots, which land r sin(theta) = 0.5634 m ahead of the rover.
@@ -178,6 +186,13 @@ def test_hazard_labels_follow_a_hand_placed_rock(renderer, tmp_path, scene_dir):
         assert (lab["obstacle"], lab["obstacle_class"]) == (("rock_0", "ejecta_block") if hit else (None, None))
         if hit:
             assert lab["obstacle_height_m"] == pytest.approx(top, abs=1e-6) and lab["beams_on_obstacles"] >= 1
+    contacts = [np.nanmax(_beam_heights(rock, 0.2 * k)) if hit else None for k, hit in enumerate(paper)]
+    for lab, contact, k in zip(labels, contacts, range(8)):
+        assert (lab["obstacle_contact_m"] is None) == (contact is None)
+        if contact is not None:
+            assert lab["obstacle_contact_m"] == pytest.approx(contact, abs=1e-4), k
+            assert lab["beams_on_obstacles"] == int(np.isfinite(_beam_heights(rock, 0.2 * k)).sum())
+    assert len({round(c, 3) for c in contacts if c is not None}) >= 2  # climbing the block, not one height
 
     # The swath label, from the rock's surface sampled on a 5 mm grid.
     gx, gy = np.meshgrid(np.arange(rock.bounds[0][0], rock.bounds[1][0], 0.005),

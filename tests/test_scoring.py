@@ -263,6 +263,24 @@ def test_fig13_renders_scores_and_prints_the_table_beside_the_papers(tmp_path, s
     stamp = frame.stat().st_mtime_ns
     assert CliRunner().invoke(app, args).exit_code == 0
     assert frame.stat().st_mtime_ns == stamp  # not made again
+    # The shipped scene models the paper's labeller; the exact label's agreement stays beside it.
+    labeller = night["hand_label"]
+    assert labeller["miss_rate_per_end"] > 0 and labeller["min_contact_m"] > 0
+    assert sum(labeller["expected"].values()) == pytest.approx(6.0)
+    assert night["obstacle_accuracy"]["slsim"]["count"] == labeller["counts"]["tp"]  # agreement on the labeller's
+    assert night["false_alarm_rate"]["slsim"]["of"] == labeller["counts"]["fp"] + labeller["counts"]["tn"]
+    assert set(night["exact_label"]) == {"obstacle_accuracy", "false_alarm_rate", "f1"}
+    assert night["exact_label"]["obstacle_accuracy"]["slsim"]["of"] == night["obstacles"]
+    assert "slsim's exact label" in result.output
+    # Refitting the labeller keeps the set: at 0 and 0 it is the geometric label.
+    (scenes / "bumper_night_1p2m.yaml").write_text(SCENE.format(base=scene_dir / "bumper_night_1p2m.yaml")
+                                                   + "hazard: {hand_label: {miss_rate_per_end: 0, min_contact_m: 0}}\n")
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert frame.stat().st_mtime_ns == stamp
+    night = json.loads((tmp_path / "out" / "scores.json").read_text())["conditions"]["bumper_night_1p2m"]
+    counts = night["hand_label"]["counts"]
+    assert [counts[k] for k in ("tp", "fn", "fp", "tn")] == [night[k] for k in ("tp", "fn", "fp", "tn")]
     result = CliRunner().invoke(app, args[:-3] + ["no_such_scene", "--scenes", str(scenes)])
     assert result.exit_code == 2 and "no scene file" in result.output
 

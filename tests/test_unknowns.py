@@ -32,8 +32,8 @@ def test_each_fig13_condition_lists_its_unknowns_inside_their_priors(name, extra
             assert u["interval"][0] <= u["value"] <= u["interval"][1]
         else:
             assert u["status"] == "assumed" and u["interval"] is None
-    assert {n for n, u in rows.items() if u["status"] == "inferred"} == {"laser_power", "lens_blur",
-                                                                          "gravel_albedo_spread"}
+    assert {n for n, u in rows.items() if u["status"] == "inferred"} == {
+        "laser_power", "lens_blur", "gravel_albedo_spread", "label_miss_rate", "label_contact_height"}
 
 
 def test_an_unknown_sets_every_field_it_names_and_the_scene_is_checked_again():
@@ -86,7 +86,8 @@ def test_the_assumed_set_stays_loadable_and_differs_only_in_what_was_fitted(name
     """scenes/assumed/<condition>.yaml is the shipped condition with the
     fitted unknowns back at their assumed values and status: every other
     field is the shipped scene's (the 0.7 m day scene also goes back to
-    its F1-best threshold, which the fit fixed)."""
+    its F1-best threshold, which the fit fixed), and the paper's labeller
+    is not modelled: it scores on slsim's geometric label."""
     from slsim.config import load_scene
     from support import ROOT
 
@@ -96,11 +97,15 @@ def test_the_assumed_set_stays_loadable_and_differs_only_in_what_was_fitted(name
     for unknown, value in ASSUMED.items():
         assert rows[unknown]["value"] == value and rows[unknown]["status"] == "assumed"
         assert rows[unknown]["fitted_to"] == [] and rows[unknown]["interval"] is None
+    for unknown in ("label_miss_rate", "label_contact_height"):
+        assert rows[unknown]["value"] is None and rows[unknown]["status"] == "assumed"
+    assert assumed.hazard.hand_label is None and shipped.hazard.hand_label is not None
     back = with_values(assumed, {u: unknown_value(shipped, u) for u in ASSUMED}).model_dump()
     mine = shipped.model_dump()
     for d in (back, mine):
         d.pop("description")
         d["unknowns"] = [u["name"] for u in d["unknowns"]]
         d["protocol"].pop("threshold_dn")
+        d["hazard"].pop("hand_label")
     assert back == mine
     assert assumed.protocol.threshold_dn == "f1_best"

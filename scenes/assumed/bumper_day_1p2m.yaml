@@ -13,3 +13,7 @@ unknowns:
   - {name: laser_power, status: assumed, fitted_to: [], interval: null}
   - {name: lens_blur, status: assumed, fitted_to: [], interval: null}
   - {name: gravel_albedo_spread, status: assumed, fitted_to: [], interval: null}
+  - {name: label_miss_rate, status: assumed, fitted_to: [], interval: null}
+  - {name: label_contact_height, status: assumed, fitted_to: [], interval: null}
+# slsim's geometric label, as scored before the paper's labeller was modelled.
+hazard: {hand_label: null}

@@ -135,11 +135,12 @@ def fit_labels(
                                show_default=False),
     as_json: bool = JsonOpt,
 ) -> None:
-    """Fit the labeller's miss rate per end (seed 000's hand labels at the
-    transitions, slsim.scoring.labelling) to the night and day 1.2 m counts
-    of a finished fig13 run's verdicts, and predict the held-out 0.7 m day
-    condition with it. Nothing is rendered or detected again."""
-    from slsim.pipeline.label_fit import fit_labeller, table
+    """Fit seed 000's hand labels (slsim.scoring.labelling: each end of an
+    encounter a frame early or late, and the height a dot must climb the
+    rock to be labelled on it) to the night and day 1.2 m counts of a
+    finished fig13 run's verdicts, and predict the held-out 0.7 m day
+    condition with them. Nothing is rendered or detected again."""
+    from slsim.pipeline.label_fit import fit_labeller, fit_text, table
 
     try:
         result = fit_labeller(run)
@@ -148,10 +149,7 @@ def fit_labels(
     if as_json:
         _print_json(result)
         return
-    f = result["fit"]
-    low, high = (f"{v:.3g}" if v is not None else end for v, end in zip(f["interval"], ("0", "1")))
-    typer.echo(f"labeller's miss rate per end, fitted to {', '.join(result['fitted_to'])}: {f['best']:.3g} "
-               f"[{low}, {high}] ({100 * f['level']:g} %; 0 and 1 are the ends of its range)")
+    typer.echo(fit_text(result))
     typer.echo(table(result))
 
 

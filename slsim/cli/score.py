@@ -244,6 +244,29 @@ def _fig13_pictures(out: Path, scores: dict, chosen: dict, document: dict) -> li
     return made
 
 
+def _hand_labeller(cfg):
+    """The scene's model of the paper's hand labels
+    (:class:`~slsim.scoring.labelling.HandLabeller`); None: the geometric label."""
+    from slsim.scoring.labelling import HandLabeller
+
+    h = cfg.hazard.hand_label if cfg.hazard is not None else None
+    return None if h is None else HandLabeller(h.miss_rate_per_end, h.min_contact_m)
+
+
+def _hand_labelled(folder: Path, score, labeller):
+    """(labeller, counts rounded to frames, expected counts) of a scored
+    set under the scene's hand-label model."""
+    from slsim.pipeline.label_fit import set_frames
+
+    try:
+        frames = set_frames(folder, {f.index: f.predicted for f in score.frames})
+        labeller.truth(*frames[:2])
+    except ValueError as exc:
+        _fail(f"{folder}: hazard.hand_label: {exc}")
+    tp, fn, fp, tn = labeller.expected_confusion(*frames)
+    return labeller, labeller.rounded_confusion(*frames), {"tp": tp, "fn": fn, "fp": fp, "tn": tn}
+
+
 def _paper_frames() -> dict[str, int]:
     """Frames per condition of [SEED000] Fig. 13."""
     from slsim.scoring.confusion import PAPER_FIG13
@@ -337,8 +360,15 @@ def fig13(
         how = ", ".join(f"{n} {t:g}" for n, t in chosen.items())
         label = f"slsim ({params.background} image, T [DN]: {how})"
         fitted = {name: fitted_to(cfg, name) for name, cfg, _ in jobs}
-        agreements = {n: Agreement(s.confusion(), PAPER_FIG13[n]) for n, s in scores.items() if n in PAPER_FIG13}
+        labellers = {name: _hand_labeller(cfg) for name, cfg, _ in jobs}
+        exact = {n: Agreement(s.confusion(), PAPER_FIG13[n]) for n, s in scores.items() if n in PAPER_FIG13}
+        hand = {n: _hand_labelled(out / n, scores[n], labellers[n]) for n in exact if labellers[n] is not None}
+        agreements = {n: Agreement(hand[n][1], PAPER_FIG13[n]) if n in hand else a for n, a in exact.items()}
         result = fig13_document(scores_to_dict(scores, label), agreements, fitted)
+        for n, (labeller, counts, expected) in hand.items():
+            result["conditions"][n]["hand_label"] = {**labeller.to_dict(), "counts": counts.to_dict(),
+                                                     "expected": expected}
+            result["conditions"][n]["exact_label"] = exact[n].to_dict()
         result.update({"thresholds_dn": chosen, "sweeps": {s.condition: s.to_dict() for s in sweeps}})
         with committed_files(out / "scores.json") as (tmp,):
             tmp.write_text(to_json(result) + "\n")
@@ -349,9 +379,17 @@ def fig13(
     typer.echo(f"seed 000 Fig. 13: {label}"
                f"{' (F1-best per condition, Fig. 11)' if threshold is None else ''}, beside the paper:")
     typer.echo(fig13_table(scores, paper=True))
+    tags = fitted if any(fitted.values()) else {}
+    if hand:
+        how = "; ".join(f"{n}: miss rate per end {lab.miss_rate_per_end:g}, contact {100 * lab.min_contact_m:g} cm"
+                        for n, (lab, _, _) in hand.items())
+        typer.echo(f"with the paper's hand labels modelled (hazard.hand_label; {how}), expected counts:")
     if agreements:
         typer.echo("agreement with the paper (two-sided Fisher exact test; F1: 95 % bootstrap interval):")
-        typer.echo(agreement_table(agreements, fitted if any(fitted.values()) else {}))
+        typer.echo(agreement_table(agreements, tags))
+    if hand:
+        typer.echo("with slsim's exact label (the table above):")
+        typer.echo(agreement_table({n: exact[n] for n in hand}, tags))
     for n in names:
         typer.echo(f"frames: {out / n / 'frames'} (labels: {out / n / 'labels.jsonl'})")
     typer.echo(f"scores: {out / 'scores.json'}")

@@ -856,6 +856,19 @@ class Traverse(Strict):
         return self
 
 
+class HandLabel(Strict):
+    """How seed 000's hand labels are modelled on slsim's geometric label
+    when a condition is scored against the paper
+    (:mod:`slsim.scoring.labelling`): each end of each encounter one frame
+    early or late with probability ``miss_rate_per_end / 2`` each; a frame
+    an obstacle frame only where a dot lands ``min_contact_m`` or more up
+    the obstacle. Both 0: the geometric label. Neither changes a frame or
+    a label record, so a finished set is scored again under new values."""
+
+    miss_rate_per_end: UnitInterval = 0.0
+    min_contact_m: NonNegative = 0.0
+
+
 class Hazard(Strict):
     """Hazard-detection requirements ([SEED000] Sec III)."""
 
@@ -865,6 +878,9 @@ class Hazard(Strict):
     swath_width_m: Positive
     #: Threshold T of Eq. 1 on (L_laser + L_sun) / L_sun.
     contrast_threshold: Annotated[Float, Field(gt=1)] = 2.0
+    #: The paper's hand labels, modelled for scoring against it (None: the
+    #: geometric label).
+    hand_label: HandLabel | None = None
 
 
 class Protocol(Strict):

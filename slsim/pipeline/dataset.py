@@ -213,9 +213,10 @@ class FrameMaker:
 
         h = self.scene.hazard.min_obstacle_height_m if self.scene.hazard else math.inf
         pose = posed_rig(self.body_pose, rover)
+        plane = (rover.position_m, rover.rotation()[:, 2])
 
         def at(p) -> PaperLabel:
-            return dots_on_obstacles(*cast_beams(self.rs, p), self.rs.world, h)
+            return dots_on_obstacles(*cast_beams(self.rs, p), self.rs.world, h, plane)
 
         mine = at(pose)
         moved = [at(translated_pose(pose, s * TRANSITION_M, rover.heading_deg, rover.pitch_deg)).hazard

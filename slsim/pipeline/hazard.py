@@ -6,7 +6,10 @@ least one of its beams lands on an obstacle -- a rock whose top stands at
 least ``hazard.min_obstacle_height_m`` above the ground under its centre,
 or a hole or crater at least that deep. The beam's own landing point may
 be low on the rock's flank; what counts is the obstacle it hits
-(:func:`dots_on_obstacles`). A frame is a *transition* when moving the
+(:func:`dots_on_obstacles`); ``obstacle_contact_m`` records how high
+on it the highest of them lands, so a label that asks the dots to climb
+the rock (:mod:`slsim.scoring.labelling`) can be drawn from the record.
+A frame is a *transition* when moving the
 rover :data:`TRANSITION_M` ahead or back along its heading would change
 that label: the dot line lies within that distance of an obstacle's edge,
 where a hand label and a detector can both go either way.
@@ -51,37 +54,46 @@ class PaperLabel:
     obstacle_height_m: float | None
     #: Beams landing on an obstacle.
     beams_on_obstacles: int
+    #: The farthest any of those beams lands from the wheels' plane: above
+    #: it on a rock, below it in a pit [m]; None when clear, or when no
+    #: plane was given.
+    obstacle_contact_m: float | None = None
 
     def to_record(self, transition: bool, swath: dict) -> dict:
         return {"hazard": self.hazard, "obstacle": self.obstacle, "obstacle_class": self.obstacle_class,
                 "obstacle_height_m": self.obstacle_height_m, "beams_on_obstacles": self.beams_on_obstacles,
-                "transition": transition, "swath": swath}
+                "obstacle_contact_m": self.obstacle_contact_m, "transition": transition, "swath": swath}
 
 
-def dots_on_obstacles(hits_m: np.ndarray, surfaces: np.ndarray, world, threshold_m: float) -> PaperLabel:
+def dots_on_obstacles(hits_m: np.ndarray, surfaces: np.ndarray, world, threshold_m: float,
+                      plane: tuple[np.ndarray, np.ndarray] | None = None) -> PaperLabel:
     """The paper's label from the beams' hit points (world frame, (N, 3);
     NaN rows: no hit) and the bodies they hit, in ``world``
     (:class:`slsim.world.WorldModel`): rocks by their standing height, pits
-    by their depth, against ``threshold_m``."""
+    by their depth, against ``threshold_m``. ``plane``: (a point, the unit
+    up) of the wheels' plane, for ``obstacle_contact_m``."""
     hits_m = np.asarray(hits_m, float)
-    ok = np.all(np.isfinite(hits_m), axis=1)
+    ok = np.flatnonzero(np.all(np.isfinite(hits_m), axis=1))
     info = world.objects()
     pits = {p.name: p for p in world.pits}
     found: dict[str, tuple[str, float]] = {}
-    beams = 0
-    if ok.any():
+    beams, contacts = 0, []
+    if ok.size:
         objects, classes = world.classify(hits_m[ok], np.asarray(surfaces)[ok])
-        for obj, cls in zip(objects, classes):
+        for i, obj, cls in zip(ok, objects, classes):
             o = info.get(obj)
-            size = o.height_m if (o is not None and o.category == "rock") else \
-                pits[obj].depth_m if obj in pits else None
+            rock = o is not None and o.category == "rock"
+            size = o.height_m if rock else pits[obj].depth_m if obj in pits else None
             if size is not None and size >= threshold_m:
                 beams += 1
                 found[obj] = (cls, size)
+                if plane is not None:
+                    above = float(np.dot(hits_m[i] - np.asarray(plane[0], float), np.asarray(plane[1], float)))
+                    contacts.append(above if rock else -above)
     if not found:
         return PaperLabel(False, None, None, None, 0)
     name = max(found, key=lambda k: found[k][1])
-    return PaperLabel(True, name, found[name][0], float(found[name][1]), beams)
+    return PaperLabel(True, name, found[name][0], float(found[name][1]), beams, max(contacts) if contacts else None)
 
 
 @dataclass(frozen=True)

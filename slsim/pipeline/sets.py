@@ -69,7 +69,24 @@ def identity(scene: Scene, request: DatasetRequest) -> dict:
 
     options = {k: v for k, v in asdict(request).items() if k not in ("frames", "seed")}
     return {"schema_version": layout.SCHEMA_VERSION, "slsim": __version__, "seed": request.seed, **options,
-            "scene": scene.model_dump(mode="json")}
+            "scene": rendered_scene(scene)}
+
+
+#: Where a scene holds what only scoring reads: the model of the paper's
+#: hand labels (:class:`~slsim.config.models.HandLabel`).
+SCORING_ONLY = "hazard.hand_label"
+
+
+def rendered_scene(scene: Scene) -> dict:
+    """The scene as its frames and labels depend on it: without the
+    fields only scoring reads (:data:`SCORING_ONLY`) and the unknowns
+    that name them, so refitting the hand labels keeps a finished set."""
+    data = scene.model_dump(mode="json")
+    if data.get("hazard"):
+        data["hazard"].pop("hand_label", None)
+    data["unknowns"] = [u for u in data.get("unknowns", [])
+                        if not all(f == SCORING_ONLY or f.startswith(SCORING_ONLY + ".") for f in u["fields"])]
+    return data
 
 
 _CROPS: dict = {}

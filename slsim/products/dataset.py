@@ -86,6 +86,7 @@ RECORD_SCHEMA = {
                                   "obstacle_class": {"enum": [None, *_ROCK_CLASSES, "hole", "crater"]},
                                   "obstacle_height_m": _OPT_NUM,
                                   "beams_on_obstacles": {"type": "integer", "minimum": 0},
+                                  "obstacle_contact_m": _OPT_NUM,
                                   "transition": {"type": "boolean"},
                                   "swath": _SWATH}},
         "dots": {"type": "object", "additionalProperties": {
@@ -219,7 +220,11 @@ scene, the seed and i.
   such as `obstacle_1_9` or `hole_0`; null when clear), `obstacle_class`
   (a rock's seed 000 Fig. 10 class, `hole` or `crater`),
   `obstacle_height_m` (its top above the ground, or its depth),
-  `beams_on_obstacles`, `transition` (moving the rover 5 cm ahead or back
+  `beams_on_obstacles`, `obstacle_contact_m` (how far above the wheels'
+  plane the highest of those beams meets its rock, or below it the
+  deepest in a pit: the label's contact, which a hand label that asks
+  the dots to climb the rock thresholds; null when clear),
+  `transition` (moving the rover 5 cm ahead or back
   would change the label: the dots are at an obstacle's edge). The swath
   label, `swath`: `hazard` (bool), `max_height_m` and `min_height_m` over
   the swath, `obstacle` (what stands at the swath's largest |height|, or

@@ -25,20 +25,32 @@ obstacle, P_i, against the detector's verdict d_i:
     E[FP] = sum (1 - P_i) d_i,  E[TN] = sum (1 - P_i)(1 - d_i),
 
 with P_i = 1 - prod over encounters (1 - P(encounter's label covers i)).
+
+Contact. The geometric label counts a frame whose dots touch a rock
+anywhere, its foot included, where a dot lands a few millimetres up the
+flank and sits in the image where it would sit on the gravel. A labeller
+working from the images marks the rock where the dots are seen on it;
+``min_contact_m`` is that: the frame is an obstacle frame of the labeller
+only when a dot lands at least that high on the obstacle (the record's
+``hazard.obstacle_contact_m``; :mod:`slsim.pipeline.hazard`). 0 is the
+geometric label. The encounters are then the runs of that label, and the
+ends move as above.
+
+Both are unknowns of the labeller (:class:`HandLabeller`), fitted jointly
+(:func:`fit_hand_labeller`) by the posterior predictive likelihood of
+:mod:`slsim.scoring.likelihood` on a grid, each with the profile
+interval (the other maximised at each value).
 """
 
 from __future__ import annotations
 
-import itertools
+import math
+from dataclasses import dataclass
 
 import numpy as np
 
 from slsim.scoring.confusion import Confusion
-
-#: The offsets of one end of an encounter's label [frames], with their
-#: probabilities as functions of q.
-END_OFFSETS = (-1, 0, 1)
-
+from slsim.scoring.likelihood import ProfileFit, profile_fit, simulated_log_likelihood
 
 def encounters(truth) -> list[tuple[int, int]]:
     """(first, last) frame of every run of obstacle frames, inclusive."""
@@ -47,26 +59,31 @@ def encounters(truth) -> list[tuple[int, int]]:
     return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1))
 
 
-def _end_weights(q: float) -> tuple[float, float, float]:
-    return q / 2, 1.0 - q, q / 2
-
-
 def hand_label_probability(truth, q: float) -> np.ndarray:
     """P_i: the probability that the labeller marks frame i an obstacle
-    frame (module doc)."""
+    frame (module doc).
+
+    The ends move independently, so an encounter (first, last) covers
+    frame k with P(start <= k) P(end >= k): q/2 at first - 1 and at
+    last + 1, 1 - q/2 at first and at last (both for a one-frame run), 1
+    between. Runs are a clear frame apart or more, so only the frame
+    between two runs one frame apart can be covered by two."""
     if not 0.0 <= q <= 1.0:
         raise ValueError(f"the labeller's miss rate per end must lie in [0, 1], got {q}")
-    n = len(truth)
-    clear = np.ones(n)  # prod (1 - P(covers i))
-    weights = _end_weights(q)
-    for first, last in encounters(truth):
-        covers = np.zeros(n)
-        for (ds, ws), (de, we) in itertools.product(zip(END_OFFSETS, weights), repeat=2):
-            a, b = max(first + ds, 0), min(last + de, n - 1)
-            if a <= b and ws * we > 0:
-                covers[a:b + 1] += ws * we
-        clear *= 1.0 - covers
-    return 1.0 - clear
+    t = np.asarray(truth, bool)
+    n, half = t.size, q / 2
+    runs = np.array(encounters(t), int).reshape(-1, 2)
+    firsts, lasts = runs[:, 0], runs[:, 1]
+    p = t.astype(float)
+    np.multiply.at(p, firsts, 1.0 - half)
+    np.multiply.at(p, lasts, 1.0 - half)
+    early = np.zeros(n)  # a clear frame just before a run: its start comes early
+    late = np.zeros(n)   # just after one: its end comes late
+    early[firsts[firsts > 0] - 1] = half
+    late[lasts[lasts < n - 1] + 1] = half
+    clear = ~t
+    p[clear] = 1.0 - (1.0 - early[clear]) * (1.0 - late[clear])
+    return p
 
 
 def expected_confusion(truth, predicted, q: float) -> tuple[float, float, float, float]:
@@ -89,8 +106,6 @@ def log_likelihood(field: Confusion, truth, predicted, q: float) -> float:
     verdicts ``predicted``, labelled at miss rate ``q``: the posterior
     predictive law of :mod:`slsim.scoring.likelihood`, with the expected
     counts in place of the simulated ones."""
-    from slsim.scoring.likelihood import simulated_log_likelihood
-
     tp, fn, fp, tn = expected_confusion(truth, predicted, q)
     return simulated_log_likelihood(field, Confusion(tp=tp, tn=tn, fp=fp, fn=fn))  # counts need not be whole
 
@@ -100,7 +115,100 @@ def fit_miss_rate(conditions: dict, field: dict, grid=np.linspace(0.0, 1.0, 41),
     counts (name -> :class:`Confusion`) over ``conditions`` (name ->
     (truth, predicted) in time order): a
     :class:`~slsim.scoring.likelihood.ProfileFit` over ``grid``."""
-    from slsim.scoring.likelihood import profile_fit
-
     ll = [sum(log_likelihood(field[name], *conditions[name], q) for name in conditions) for q in grid]
     return profile_fit(grid, ll, level)
+
+
+@dataclass(frozen=True)
+class HandLabeller:
+    """The labeller of the module doc: each end of each encounter one frame
+    early or late with probability ``miss_rate_per_end / 2`` each, and a
+    frame an obstacle frame only where a dot lands ``min_contact_m`` or
+    more up the obstacle. The defaults are slsim's exact label."""
+
+    miss_rate_per_end: float = 0.0
+    min_contact_m: float = 0.0
+
+    def __post_init__(self):
+        if not 0.0 <= self.miss_rate_per_end <= 1.0:
+            raise ValueError(f"the labeller's miss rate per end must lie in [0, 1], got {self.miss_rate_per_end}")
+        if not (math.isfinite(self.min_contact_m) and self.min_contact_m >= 0):
+            raise ValueError(f"the labeller's contact height must be a finite length >= 0 m, got {self.min_contact_m}")
+
+    def truth(self, hazard, contact_m) -> np.ndarray:
+        """The frames this labeller would mark with its ends right: the
+        geometric ``hazard`` label where a dot lands ``min_contact_m`` up
+        the obstacle (``contact_m``: each frame's ``obstacle_contact_m``,
+        NaN where the record has none)."""
+        hazard = np.asarray(hazard, bool)
+        if self.min_contact_m == 0.0:
+            return hazard.copy()
+        contact = np.asarray(contact_m, float)
+        if np.any(hazard & np.isnan(contact)):
+            raise ValueError("obstacle frames without hazard.obstacle_contact_m (a set made before it was "
+                             "recorded): make the set again to label it with a contact height")
+        return hazard & (np.nan_to_num(contact, nan=-np.inf) >= self.min_contact_m)
+
+    def expected_confusion(self, hazard, contact_m, predicted) -> tuple[float, float, float, float]:
+        """Expected (TP, FN, FP, TN) of the detector's verdicts ``predicted``
+        against this labeller's labels (frames in time order)."""
+        return expected_confusion(self.truth(hazard, contact_m), predicted, self.miss_rate_per_end)
+
+    def rounded_confusion(self, hazard, contact_m, predicted) -> Confusion:
+        """:meth:`expected_confusion` rounded to whole frames, for tables."""
+        return rounded_confusion(self.truth(hazard, contact_m), predicted, self.miss_rate_per_end)
+
+    def to_dict(self) -> dict:
+        return {"miss_rate_per_end": self.miss_rate_per_end, "min_contact_m": self.min_contact_m}
+
+
+def frame_contacts(records) -> tuple[np.ndarray, np.ndarray]:
+    """(geometric label, ``obstacle_contact_m`` with NaN where absent) of a
+    set's frame records, in the records' order."""
+    hazard = np.array([bool(r["hazard"]["hazard"]) for r in records], bool)
+    contact = np.array([np.nan if r["hazard"].get("obstacle_contact_m") is None
+                        else float(r["hazard"]["obstacle_contact_m"]) for r in records], float)
+    return hazard, contact
+
+
+@dataclass(frozen=True)
+class LabellerFit:
+    """The labeller fitted jointly: the best pair on the grid and each
+    parameter's profile (the other maximised at each of its values)."""
+
+    best: HandLabeller
+    miss_rate_per_end: ProfileFit
+    min_contact_m: ProfileFit
+
+    def to_dict(self) -> dict:
+        return {"best": self.best.to_dict(), "miss_rate_per_end": self.miss_rate_per_end.to_dict(),
+                "min_contact_m": self.min_contact_m.to_dict()}
+
+
+#: The fit's default grids: the miss rate per end, and the contact height
+#: [m] over its prior (:data:`CONTACT_PRIOR_M`).
+MISS_RATE_GRID = np.round(np.linspace(0.0, 0.4, 81), 6)
+CONTACT_GRID_M = np.round(np.linspace(0.0, 0.06, 31), 6)
+#: The contact height's prior [m]: from the rock's foot (0: the geometric
+#: label) to 6 cm, where a dot has moved 9 px along the row at 1.2 m
+#: (Eq. 8: 6.5 mm per pixel with b = 26 cm, f = 3.5 mm, 4.65 um pixels,
+#: theta = 28 deg), half the dots' 20 px spacing: a shift no eye misses.
+#: Its low end holds the rock's bedding in the 6-13 mm pea gravel, where
+#: the dot is on the rock and looks to be on the ground.
+CONTACT_PRIOR_M = (0.0, 0.06)
+
+
+def fit_hand_labeller(conditions: dict, field: dict, miss_rates=MISS_RATE_GRID, contacts_m=CONTACT_GRID_M,
+                      level: float = 0.95) -> LabellerFit:
+    """The labeller fitted jointly to ``field``'s counts (name ->
+    :class:`Confusion`) over ``conditions`` (name -> (hazard, contact_m,
+    predicted), frames in time order)."""
+    q, h = np.asarray(miss_rates, float), np.asarray(contacts_m, float)
+    table = np.zeros((h.size, q.size))
+    for i, contact in enumerate(h):
+        truths = {n: (HandLabeller(0.0, float(contact)).truth(hz, c), d) for n, (hz, c, d) in conditions.items()}
+        for j, rate in enumerate(q):
+            table[i, j] = sum(log_likelihood(field[n], t, d, float(rate)) for n, (t, d) in truths.items())
+    i, j = np.unravel_index(int(np.argmax(table)), table.shape)
+    return LabellerFit(HandLabeller(float(q[j]), float(h[i])), profile_fit(q, table.max(axis=0), level),
+                       profile_fit(h, table.max(axis=1), level))
