@@ -39,8 +39,21 @@ def test_agreement_rows_carry_both_sides_and_their_intervals(tmp_path):
     assert fa["slsim_interval"][0] < 3 / 1093 < fa["slsim_interval"][1]
     assert fa["slsim_interval"][1] < fa["paper_interval"][0]  # the disagreement shows: the intervals part
     assert rows[2]["slsim_interval"] == (0.97, 0.99) and rows[2]["paper_interval"] is None
+    assert all(r["exact_label"] is None for r in rows)
     path = plot_agreement(_document(), tmp_path / "agreement.png")
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # Scored on the modelled hand labels: the exact label's figure rides along.
+    doc = _document()
+    night = doc["conditions"]["bumper_night_1p2m"]
+    night["exact_label"] = {"obstacle_accuracy": {"slsim": rate_of(440, 451)},
+                            "false_alarm_rate": {"slsim": rate_of(2, 1093)}, "f1": {"slsim": {"value": 0.99}}}
+    rows = agreement_rows(doc)
+    assert [r["exact_label"] for r in rows] == [pytest.approx(440 / 451), pytest.approx(2 / 1093), 0.99]
+    assert plot_agreement(doc, tmp_path / "labelled.png").is_file()
+
+
+def rate_of(k, n):
+    return {"count": k, "of": n, "rate": k / n}
 
 
 def test_a_frame_panel_marks_truth_and_detections(tmp_path):

@@ -153,9 +153,12 @@ def agreement_rows(document: dict) -> list[dict]:
             else:
                 mine, mine_ci = s["rate"], proportion_interval(s["count"], s["of"])
                 theirs, theirs_ci = p["rate"], proportion_interval(p["count"], p["of"])
+            exact = (c.get("exact_label") or {}).get(key)
+            exact_value = None if exact is None else \
+                exact["slsim"]["value"] if key == "f1" else exact["slsim"]["rate"]
             rows.append({"condition": name, "figure": key, "label": label, "slsim": mine, "slsim_interval": mine_ci,
                          "paper": theirs, "paper_interval": theirs_ci, "agrees": bool(entry["agrees"]),
-                         "fitted": bool(c.get("fitted", False))})
+                         "fitted": bool(c.get("fitted", False)), "exact_label": exact_value})
     return rows
 
 
@@ -177,6 +180,9 @@ def plot_agreement(document: dict, path: Path) -> Path:
                 err = None if ci is None else [[value - ci[0]], [ci[1] - value]]
                 ax.errorbar(i + dx, value, yerr=err, fmt="o" if who == "slsim" else "s", color=colour, capsize=3,
                             label=who if i == 0 else None)
+            if r["exact_label"] is not None:  # the agreement is on the modelled hand labels: the exact label beside
+                ax.plot(i - 0.3, r["exact_label"], "o", mfc="none", color="#0a84ff",
+                        label="slsim, exact label" if i == 0 else None)
             if not r["agrees"]:
                 ax.annotate("differs", (i, max(r["slsim"], r["paper"])), textcoords="offset points",
                             xytext=(0, 10), ha="center", fontsize=7, color="#d70015")
