@@ -26,8 +26,12 @@ def test_day_and_night_differ_only_in_the_sun():
     day, night = load("bumper_day_1p2m").model_dump(), load("bumper_night_1p2m").model_dump()
     diff = {k for k in day if day[k] != night[k]}
     # ... and in what their field tests leave unknown: the Sun's place by
-    # day, a night shutter longer than the day rule's.
-    assert diff == {"name", "description", "environment", "protocol", "unknowns"}
+    # day, a night shutter longer than the day rule's; and in the share of
+    # the path the obstacles take, which Fig. 13's obstacle counts set.
+    assert diff == {"name", "description", "environment", "protocol", "unknowns", "world"}
+    assert {k for k in day["world"] if day["world"][k] != night["world"][k]} == {"obstacles"}
+    day["world"]["obstacles"].pop("share"), night["world"]["obstacles"].pop("share")
+    assert day["world"] == night["world"]
     assert {k for k in day["protocol"] if day["protocol"][k] != night["protocol"][k]} == {"shutter_scale"}
     day_unknowns = {u["name"] for u in day["unknowns"]}
     night_unknowns = {u["name"] for u in night["unknowns"]}
