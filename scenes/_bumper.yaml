@@ -77,9 +77,11 @@ hazard:
   # Seed 000's obstacles were "hand labeled in images" (Sec V), its labels
   # at the transitions "have great uncertainty" (Sec VI): scoring against
   # the paper models that labeller on slsim's geometric label
-  # (slsim.scoring.labelling). Both values: unknowns below; neither
-  # changes a frame, so `slsim fit-labels` refits them on a finished run.
-  hand_label: {miss_rate_per_end: 0.08, min_contact_m: 0.03}
+  # (slsim.scoring.labelling). Both values: unknowns below, fitted by
+  # `slsim fit-labels` to the night and day 1.2 m counts of the paper-size
+  # run (seed 0); neither changes a frame, so a finished run is refitted
+  # and scored again without a render.
+  hand_label: {miss_rate_per_end: 0.07, min_contact_m: 0.058}
 
 world:
   seed: 2
@@ -179,7 +181,7 @@ unknowns:
     source: seed 000 Sec VI -- "many false negative errors stemmed from labeling at the transition between clear ground terrain and rock obstacles. These labels have great uncertainty"; a frame early or late per end, from never (0) to four ends in ten
     status: inferred
     fitted_to: [bumper_night_1p2m, bumper_day_1p2m]
-    interval: [0.0, 0.4]
+    interval: [0.0256, 0.1242]
   - name: label_contact_height
     fields: [hazard.hand_label.min_contact_m]
     unit: m
@@ -187,4 +189,4 @@ unknowns:
     source: seed 000 labelled in the images (Sec V), where a dot a few mm up a rock bedded in 6-13 mm pea gravel sits where it would on the ground; from the rock's foot (0, the geometric label) to 6 cm, where Eq. 8 has moved the dot 9 px at 1.2 m, half the 20 px spacing
     status: inferred
     fitted_to: [bumper_night_1p2m, bumper_day_1p2m]
-    interval: [0.0, 0.06]
+    interval: [0.0121, 0.06]

@@ -381,8 +381,9 @@ def fig13(
     typer.echo(fig13_table(scores, paper=True))
     tags = fitted if any(fitted.values()) else {}
     if hand:
-        how = "; ".join(f"{n}: miss rate per end {lab.miss_rate_per_end:g}, contact {100 * lab.min_contact_m:g} cm"
-                        for n, (lab, _, _) in hand.items())
+        kinds = {lab: [n for n, (other, _, _) in hand.items() if other == lab] for lab, _, _ in hand.values()}
+        how = "; ".join(f"{', '.join(ns)}: miss rate per end {lab.miss_rate_per_end:g}, contact "
+                        f"{100 * lab.min_contact_m:g} cm" for lab, ns in kinds.items())
         typer.echo(f"with the paper's hand labels modelled (hazard.hand_label; {how}), expected counts:")
     if agreements:
         typer.echo("agreement with the paper (two-sided Fisher exact test; F1: 95 % bootstrap interval):")

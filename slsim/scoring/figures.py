@@ -170,6 +170,7 @@ def plot_agreement(document: dict, path: Path) -> Path:
     rows = agreement_rows(document)
     names = list(dict.fromkeys(r["condition"] for r in rows))
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.8))
+    ours = "slsim, hand labels modelled" if any(r["exact_label"] is not None for r in rows) else "slsim"
     for ax, (key, label) in zip(axes, FIGURES):
         for i, name in enumerate(names):
             r = next((r for r in rows if r["condition"] == name and r["figure"] == key), None)
@@ -179,7 +180,7 @@ def plot_agreement(document: dict, path: Path) -> Path:
                                                (0.12, r["paper"], r["paper_interval"], "#444444", "seed 000")):
                 err = None if ci is None else [[value - ci[0]], [ci[1] - value]]
                 ax.errorbar(i + dx, value, yerr=err, fmt="o" if who == "slsim" else "s", color=colour, capsize=3,
-                            label=who if i == 0 else None)
+                            label=(ours if who == "slsim" else who) if i == 0 else None)
             if r["exact_label"] is not None:  # the agreement is on the modelled hand labels: the exact label beside
                 ax.plot(i - 0.3, r["exact_label"], "o", mfc="none", color="#0a84ff",
                         label="slsim, exact label" if i == 0 else None)

@@ -52,6 +52,7 @@ import numpy as np
 from slsim.scoring.confusion import Confusion
 from slsim.scoring.likelihood import ProfileFit, profile_fit, simulated_log_likelihood
 
+
 def encounters(truth) -> list[tuple[int, int]]:
     """(first, last) frame of every run of obstacle frames, inclusive."""
     t = np.asarray(truth, bool).astype(int)
