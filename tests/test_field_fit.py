@@ -26,7 +26,10 @@ def day_set(tmp_path_factory, scene_kit):
 
     assumed = load_scene(ROOT / "scenes" / "assumed" / "bumper_day_1p2m.yaml")
     raw = scene_kit.small(assumed, 646, 484).model_dump()
-    scene = with_overrides(raw, {"render.window_spp": 64, "render.laser_spp": 64})
+    # The obstacles' share pinned at the 35 % this set was sized for: with
+    # the shipped day scene's 0.27 (Fig. 13's day counts) these 30 frames
+    # leave the fit's lower end open (the grid's 0.05 W inside the interval).
+    scene = with_overrides(raw, {"render.window_spp": 64, "render.laser_spp": 64, "world.obstacles.share": 0.35})
     scene, request = apply_protocol(scene, DatasetRequest(frames=30, seed=3, exr=True, crop="detector"))
     out = tmp_path_factory.mktemp("field") / "day"
     run_dataset(scene, out, request)
