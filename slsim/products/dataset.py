@@ -28,7 +28,8 @@ from pathlib import Path
 from slsim.products.io import jsonable, to_json
 
 #: 3: cropped sets (``--crop``) carry their ``crop`` in every record and in ``dataset.json``.
-SCHEMA_VERSION = 4
+#: 5: the paper's label carries ``obstacle_contact_m``.
+SCHEMA_VERSION = 5
 MANIFEST = "dataset.json"
 KEYPOINT_V = {"seen": 2, "hidden": 1, "off_image": 0, "no_hit": 0}
 
@@ -81,7 +82,7 @@ RECORD_SCHEMA = {
         "exposure_s": {"type": "number", "exclusiveMinimum": 0},
         "hazard": {"type": "object", "additionalProperties": False,
                    "required": ["hazard", "obstacle", "obstacle_class", "obstacle_height_m", "beams_on_obstacles",
-                                "transition", "swath"],
+                                "obstacle_contact_m", "transition", "swath"],
                    "properties": {"hazard": {"type": "boolean"}, "obstacle": {"type": ["string", "null"]},
                                   "obstacle_class": {"enum": [None, *_ROCK_CLASSES, "hole", "crater"]},
                                   "obstacle_height_m": _OPT_NUM,
