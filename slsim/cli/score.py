@@ -259,12 +259,10 @@ def _hand_labelled(folder: Path, score, labeller):
     from slsim.pipeline.label_fit import set_frames
 
     try:
-        frames = set_frames(folder, {f.index: f.predicted for f in score.frames})
-        labeller.truth(*frames[:2])
+        expected, counts = labeller.counts(*set_frames(folder, {f.index: f.predicted for f in score.frames}))
     except ValueError as exc:
         _fail(f"{folder}: hazard.hand_label: {exc}")
-    tp, fn, fp, tn = labeller.expected_confusion(*frames)
-    return labeller, labeller.rounded_confusion(*frames), {"tp": tp, "fn": fn, "fp": fp, "tn": tn}
+    return labeller, counts, expected
 
 
 def _paper_frames() -> dict[str, int]:
@@ -294,7 +292,9 @@ def fig13(
     labelled traverses (laser-on and laser-off frames), run slsim's
     detector, print the table beside the paper's with the agreement of
     each figure (Fisher exact test, F1's bootstrap interval), and write
-    OUT/scores.json and the sweeps' plots in OUT/plots."""
+    OUT/scores.json and the sweeps' plots in OUT/plots. Where a scene
+    models the paper's hand labels (hazard.hand_label), the agreement is
+    computed on them and the exact label's follows."""
     from dataclasses import replace
 
     from rich.console import Console

@@ -60,12 +60,11 @@ def condition_frames(run: Path, name: str) -> tuple[np.ndarray, np.ndarray, np.n
 def labelled_agreement(name: str, frames: tuple, labeller: HandLabeller) -> dict:
     """Condition ``name``'s counts under ``labeller`` (expected, and
     rounded to frames) with their agreement with the paper's."""
-    c, paper = labeller.rounded_confusion(*frames), PAPER_FIG13[name]
-    tp, fn, fp, tn = labeller.expected_confusion(*frames)
+    expected, c = labeller.counts(*frames)
+    paper = PAPER_FIG13[name]
     agreement = Agreement(c, paper)
     acc, fa, f1 = agreement.obstacle_accuracy(), agreement.false_alarm_rate(), agreement.f1()
-    return {"labeller": labeller.to_dict(), "expected": {"tp": tp, "fn": fn, "fp": fp, "tn": tn},
-            "slsim": c.to_dict(), "paper": paper.to_dict(),
+    return {"labeller": labeller.to_dict(), "expected": expected, "slsim": c.to_dict(), "paper": paper.to_dict(),
             "obstacle_accuracy_p_value": acc["p_value"], "false_alarm_rate_p_value": fa["p_value"],
             "f1_agrees": f1["agrees"], "agrees": bool(acc["agrees"] and fa["agrees"] and f1["agrees"]),
             "fitted": name in FITTED}

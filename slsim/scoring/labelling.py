@@ -95,10 +95,15 @@ def expected_confusion(truth, predicted, q: float) -> tuple[float, float, float,
     return float(p @ d), float(p @ (1 - d)), float((1 - p) @ d), float((1 - p) @ (1 - d))
 
 
+def whole_frames(expected) -> Confusion:
+    """Expected (TP, FN, FP, TN) rounded to whole frames, for tables."""
+    tp, fn, fp, tn = (int(round(x)) for x in expected)
+    return Confusion(tp=tp, fp=fp, fn=fn, tn=tn)
+
+
 def rounded_confusion(truth, predicted, q: float) -> Confusion:
     """:func:`expected_confusion` rounded to whole frames, for tables."""
-    tp, fn, fp, tn = (int(round(x)) for x in expected_confusion(truth, predicted, q))
-    return Confusion(tp=tp, fp=fp, fn=fn, tn=tn)
+    return whole_frames(expected_confusion(truth, predicted, q))
 
 
 def log_likelihood(field: Confusion, truth, predicted, q: float) -> float:
@@ -155,9 +160,10 @@ class HandLabeller:
         against this labeller's labels (frames in time order)."""
         return expected_confusion(self.truth(hazard, contact_m), predicted, self.miss_rate_per_end)
 
-    def rounded_confusion(self, hazard, contact_m, predicted) -> Confusion:
-        """:meth:`expected_confusion` rounded to whole frames, for tables."""
-        return rounded_confusion(self.truth(hazard, contact_m), predicted, self.miss_rate_per_end)
+    def counts(self, hazard, contact_m, predicted) -> tuple[dict, Confusion]:
+        """:meth:`expected_confusion` as a dict, and rounded to whole frames."""
+        expected = self.expected_confusion(hazard, contact_m, predicted)
+        return dict(zip(("tp", "fn", "fp", "tn"), expected)), whole_frames(expected)
 
     def to_dict(self) -> dict:
         return {"miss_rate_per_end": self.miss_rate_per_end, "min_contact_m": self.min_contact_m}
@@ -186,10 +192,6 @@ class LabellerFit:
                 "min_contact_m": self.min_contact_m.to_dict()}
 
 
-#: The fit's default grids: the miss rate per end, and the contact height
-#: [m] over its prior (:data:`CONTACT_PRIOR_M`).
-MISS_RATE_GRID = np.round(np.linspace(0.0, 0.4, 81), 6)
-CONTACT_GRID_M = np.round(np.linspace(0.0, 0.06, 31), 6)
 #: The contact height's prior [m]: from the rock's foot (0: the geometric
 #: label) to 6 cm, where a dot has moved 9 px along the row at 1.2 m
 #: (Eq. 8: 6.5 mm per pixel with b = 26 cm, f = 3.5 mm, 4.65 um pixels,
@@ -197,6 +199,10 @@ CONTACT_GRID_M = np.round(np.linspace(0.0, 0.06, 31), 6)
 #: Its low end holds the rock's bedding in the 6-13 mm pea gravel, where
 #: the dot is on the rock and looks to be on the ground.
 CONTACT_PRIOR_M = (0.0, 0.06)
+#: The fit's default grids: the miss rate per end over the scenes' prior
+#: (0-0.4), and the contact height [m] over :data:`CONTACT_PRIOR_M`.
+MISS_RATE_GRID = np.round(np.linspace(0.0, 0.4, 81), 6)
+CONTACT_GRID_M = np.round(np.linspace(*CONTACT_PRIOR_M, 31), 6)
 
 
 def fit_hand_labeller(conditions: dict, field: dict, miss_rates=MISS_RATE_GRID, contacts_m=CONTACT_GRID_M,
