@@ -2,6 +2,8 @@
 condition that puts the dots on clear ground at 230 DN, the clear world it
 is metered on, and the motion blur it implies."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -41,6 +43,24 @@ def test_the_brightest_pixel_is_found_anew_at_every_laser_power(scene_kit):
     assert m.level_e_per_s(0.5) == pytest.approx(2.0e6)
     assert m.shutter_s(scene, laser_scale=0.5) == pytest.approx(230 / (k * (2.0e6 + 5)), rel=1e-9)
     assert m.to_record() == {"dots": 3, "median_laser_e_per_s": 2e6, "median_ambient_e_per_s": 5e5}
+
+
+@pytest.mark.parametrize("dots", [100, 900])
+def test_the_meterings_error_is_the_medians_standard_error(dots):
+    """Peaks drawn from a normal law of relative sd 0.2: the median of n of
+    them has the standard error sqrt(pi / 2) 0.2 / sqrt(n) (Laplace's
+    asymptotic law of the sample median), 2.5 % at 100 dots and 0.84 % at
+    900. One sample's bootstrap estimates it to 21 % (100 dots) and 14 %
+    (900) rms, measured over 40 samples; the mean over 20 samples is held
+    to 15 %, over 3 of its standard errors."""
+    expected = math.sqrt(math.pi / 2) * 0.2 / math.sqrt(dots)
+    ratios = []
+    for sample in range(20):
+        peaks = 1e6 * (1 + 0.2 * np.random.default_rng(sample).standard_normal(dots))
+        m = Metering(peaks[:, None], np.zeros((dots, 1)))
+        ratios.append(m.level_relative_error() / expected)
+    assert np.mean(ratios) == pytest.approx(1.0, abs=0.15)
+    assert m.level_relative_error() == m.level_relative_error()  # seeded
 
 
 def test_the_clear_world_keeps_the_ground_and_drops_every_obstacle(scene_kit):

@@ -283,6 +283,17 @@ def test_fig13_renders_scores_and_prints_the_table_beside_the_papers(tmp_path, s
     assert [counts[k] for k in ("tp", "fn", "fp", "tn")] == [night[k] for k in ("tp", "fn", "fp", "tn")]
     result = CliRunner().invoke(app, args[:-3] + ["no_such_scene", "--scenes", str(scenes)])
     assert result.exit_code == 2 and "no scene file" in result.output
+    # --world-seed: another world under the same rig (the prediction's spread over worlds).
+    other = ["fig13", "-o", str(tmp_path / "other"), "--frames", "2", "--conditions", "bumper_night_1p2m",
+             "--scenes", str(scenes), "--world-seed", "7"]
+    assert CliRunner().invoke(app, other).exit_code == 0
+    manifest = json.loads((tmp_path / "other" / "bumper_night_1p2m" / "dataset.json").read_text())
+    assert manifest["identity"]["scene"]["world"]["seed"] == 7
+    heights = [[json.loads(line)["rover"]["z_m"] for line in (tmp_path / d / "bumper_night_1p2m" / "labels.jsonl")
+                .read_text().splitlines()[:2]] for d in ("out", "other")]
+    assert heights[0] != heights[1]  # the ground under the wheels is another
+    result = CliRunner().invoke(app, other[:-1] + ["-1"])
+    assert result.exit_code == 2 and "--world-seed: must be >= 0" in result.output
 
 
 def test_a_detector_named_by_its_file(tmp_path):

@@ -64,6 +64,21 @@ def _load(scene_path: Path, render: bool = True):
     return scene
 
 
+WorldSeedOpt = typer.Option(None, "--world-seed", help="Replace the scene's world.seed (>= 0): another terrain, "
+                            "rock field, obstacle course and hand drive.", show_default=False)
+
+
+def _with_world_seed(cfg, world_seed: int | None):
+    """``cfg`` with its ``world.seed`` replaced (``--world-seed``; None: as it is)."""
+    if world_seed is None:
+        return cfg
+    if world_seed < 0:
+        _fail(f"--world-seed: must be >= 0 (got {world_seed})")
+    raw = cfg.model_dump()
+    raw["world"]["seed"] = world_seed
+    return type(cfg).model_validate(raw)
+
+
 RUN_FAILED = 1
 
 
@@ -303,9 +318,7 @@ def dataset(
     seed: int = typer.Option(0, "--seed", help="The set's render and noise seed (>= 0): frame i depends only "
                              "on it, the scene and i. The world and the drive come from the scene's world.seed, "
                              "so sets that differ only in --seed share their terrain, rocks and poses."),
-    world_seed: Optional[int] = typer.Option(None, "--world-seed", help="Replace the scene's world.seed (>= 0): "
-                                             "another terrain, rock field, obstacle course and hand drive.",
-                                             show_default=False),
+    world_seed: Optional[int] = WorldSeedOpt,
     reference_frames: bool = typer.Option(False, "--reference-frames", help="Also write the laser-off frames."),
     exr: bool = typer.Option(False, "--exr", help="Also write each frame's passes (EXR, e-/s)."),
     truth_images: bool = typer.Option(False, "--truth-images", help="Also write per-pixel truth (EXR: depth_m, "
@@ -351,13 +364,7 @@ def dataset(
     if scheduler is not None and workers is not None:
         _fail("--workers and --scheduler: give one or the other")
     workers = DEFAULT_WORKERS if workers is None else workers
-    cfg = _load(scene)
-    if world_seed is not None:
-        if world_seed < 0:
-            _fail(f"--world-seed: must be >= 0 (got {world_seed})")
-        raw = cfg.model_dump()
-        raw["world"]["seed"] = world_seed
-        cfg = type(cfg).model_validate(raw)
+    cfg = _with_world_seed(_load(scene), world_seed)
     if motion_blur_s and cfg.traverse.speed_m_per_s == 0:
         typer.echo(f"slsim: warning: --motion-blur-s: {scene}: traverse.speed_m_per_s is 0, so nothing moves "
                    "and the frames are still", err=True)
@@ -466,12 +473,13 @@ def _with_protocol(path: Path, cfg, request):
         except ValueError as exc:
             _fail(f"{path}: protocol: {exc}")
     if fixed is not cfg:
-        m = meter(cfg, request.crop).to_record()
+        metering = meter(cfg, request.crop)
+        m, error = metering.to_record(), metering.level_relative_error()
         blur = f", motion blur over it" if request.motion_blur_s else ""
         typer.echo(f"slsim: protocol: {path}: shutter {fixed.camera.detector.exposure_s * 1e3:.4g} ms (the median "
                    f"peak of {m['dots']} dots on clear ground at {cfg.protocol.target_dn:g} DN"
-                   f"{'' if cfg.protocol.shutter_scale == 1 else f', x{cfg.protocol.shutter_scale:g}'}){blur}",
-                   err=True)
+                   f"{'' if cfg.protocol.shutter_scale == 1 else f', x{cfg.protocol.shutter_scale:g}'}; "
+                   f"+-{100 * error:.1f} % from which dots were metered){blur}", err=True)
     return fixed, request
 
 

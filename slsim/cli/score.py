@@ -10,7 +10,8 @@ from typing import List, Optional
 
 import typer
 
-from slsim.cli import CropOpt, JsonOpt, _check_crop, _fail, _load, _print_json, _run_failures, _with_protocol, app
+from slsim.cli import (CropOpt, JsonOpt, WorldSeedOpt, _check_crop, _fail, _load, _print_json, _run_failures,
+                       _with_protocol, _with_world_seed, app)
 
 REGRESSED = 1
 
@@ -278,7 +279,9 @@ def fig13(
                              "and the plots; run again to finish an interrupted run.", show_default=False),
     frames: Optional[int] = typer.Option(None, "--frames", help="Frames per condition (default: the paper's "
                                          "529, 629 and 1,544).", show_default=False),
-    seed: int = typer.Option(0, "--seed", help="Seed of every set."),
+    seed: int = typer.Option(0, "--seed", help="Render and noise seed of every set (the worlds and drives come "
+                             "from the scenes' world.seed)."),
+    world_seed: Optional[int] = WorldSeedOpt,
     conditions: Optional[str] = typer.Option(None, "--conditions", help="Comma-separated scene names (default: the three of Fig. 13).", show_default=False),
     scenes: Path = typer.Option(Path("scenes"), "--scenes", help="Folder holding the scene files."),
     background: str = BackgroundOpt,
@@ -326,7 +329,7 @@ def fig13(
         path = scenes / f"{name}.yaml"
         if not path.is_file():
             _fail(f"--conditions {name}: no scene file {path}")
-        cfg = _load(path)
+        cfg = _with_world_seed(_load(path), world_seed)
         request = DatasetRequest(frames=frames or _paper_frames().get(name, 200), seed=seed, reference_frames=True,
                                  crop=crop)
         try:

@@ -63,6 +63,18 @@ class Metering:
         """The median dot peak with the lasers at ``laser_scale`` of their power [e-/s]."""
         return float(np.median(self.peaks_e_per_s(laser_scale)))
 
+    def level_relative_error(self, laser_scale: float = 1.0, draws: int = 2000, seed: int = 0) -> float:
+        """The relative standard error of :meth:`level_e_per_s`, by a
+        bootstrap over the metered dots (``draws`` resamples, seeded): how
+        far another draw of as many dots of the same ground would move the
+        shutter. The shutter scales as 1 / level, so it carries the same
+        relative error; by day the false alarms are steep in it (README,
+        "Field validation")."""
+        peaks = self.peaks_e_per_s(laser_scale)
+        rng = np.random.default_rng(seed)
+        medians = np.median(peaks[rng.integers(0, len(peaks), size=(draws, len(peaks)))], axis=1)
+        return float(np.std(medians, ddof=1) / np.median(peaks))
+
     def shutter_s(self, scene: Scene, laser_scale: float = 1.0) -> float:
         """The protocol's shutter (module doc) [s]."""
         from slsim.camera.chain import DetectorModel

@@ -105,7 +105,6 @@ def cell_size_m(scene: Scene) -> float:
     """Side C of the obstacle cells (module doc)."""
     cfg = scene.world.obstacles
     w = scene.hazard.swath_width_m
-    tr = scene.traverse
     mean_h = 0.5 * sum(cfg.height_range_m)
     lead = math.tan(math.radians(scene.rig.pitch_deg))
     window = mean_h * float(np.mean([EXTENT_PER_HEIGHT[k] + lead if k in ROCK_KINDS else PIT_WINDOW_PER_DEPTH[k]
