@@ -589,18 +589,25 @@ def test_sigkill_anywhere_in_a_dataset_run_then_rerun_gives_the_same_bytes(work,
     delays = {"second frame's render": 0.3}
     reached = []
     for name, trigger in points.items():
-        out = tmp_path / name.replace(" ", "_").replace("'", "")
-        proc = subprocess.Popen([sys.executable, "-c", "from slsim.cli import main; main()",
-                                 *map(str, args), "-o", str(out)],
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        ready = trigger(out)
-        delay = delays.get(name, 0.0)
-        _kill_when(proc, (lambda r=ready, d=delay: r() and (time.sleep(d) or True)))
-        reached.append(proc.returncode == -signal.SIGKILL)
-        code, _, err = run_main(*args, "-o", out)
-        assert code == 0, (name, err)
-        assert files(out) == whole, name
-    assert sum(reached) >= 8, f"only {sum(reached)} of {len(points)} runs were killed before they finished"
+        # A staged file lives for milliseconds: on a loaded machine the poll
+        # can miss it and the run finishes unkilled, so a point gets up to
+        # three tries (each rerun and compared all the same).
+        for attempt in range(3):
+            out = tmp_path / f"{name.replace(' ', '_').replace(chr(39), '')}-{attempt}"
+            proc = subprocess.Popen([sys.executable, "-c", "from slsim.cli import main; main()",
+                                     *map(str, args), "-o", str(out)],
+                                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            ready = trigger(out)
+            delay = delays.get(name, 0.0)
+            _kill_when(proc, (lambda r=ready, d=delay: r() and (time.sleep(d) or True)))
+            killed = proc.returncode == -signal.SIGKILL
+            code, _, err = run_main(*args, "-o", out)
+            assert code == 0, (name, err)
+            assert files(out) == whole, name
+            if killed:
+                break
+        reached.append(killed)
+    assert sum(reached) >= 8, f"only {sum(reached)} of {len(points)} kill points were reached in three tries"
 
 
 def _descendants(pid: int) -> list[int]:
