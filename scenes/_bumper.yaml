@@ -26,7 +26,8 @@ camera:
     f_number: 5.6
     transmission: lens_multicoated
   filter: filter_bumper_660nm
-  # Lens blur (Gaussian sigma): inferred with the laser power (unknowns below).
+  # Lens blur (Gaussian sigma): left unconstrained by the first fit, held at
+  # its value there since (unknowns below).
   psf: {aberration_sigma_um: 3.0}
   # Laser speckle on the dots (seed 000 Sec VI: "dots speckling", its main
   # night false-positive source). The contrast is an unknown (below).
@@ -43,9 +44,9 @@ projectors:
     wavelength_nm: 660
     line_width_nm: 1.0
     # Seed 000 gives no laser power: inferred from its Fig. 13 counts (night
-    # and day 1.2 m, jointly with the gravel spread and the lens blur; the
+    # and day 1.2 m, jointly with the beam waist and the gravel spread; the
     # unknowns below). The assumed 50 mW is in scenes/assumed/.
-    power_w: 0.1003
+    power_w: 0.1265
     grating_efficiency: 0.7
     optics_efficiency: 0.9
     beams:
@@ -53,8 +54,10 @@ projectors:
       count: 11
       # 20 px neutral dot spacing (seed 000 Sec V): atan(20 * 4.65 um / 3.5 mm)
       inter_beam_angle_deg: 1.522
-    waist_radius_x_mm: 1.5
-    waist_radius_y_mm: 1.5
+    # Inferred with the power (unknowns below); the assumed 1.5 mm is in
+    # scenes/assumed/.
+    waist_radius_x_mm: 0.75
+    waist_radius_y_mm: 0.75
     divergence_mrad: 1.0
     beam_nonuniformity: 0.1
 
@@ -81,7 +84,7 @@ hazard:
   # `slsim fit-labels` to the night and day 1.2 m counts of the paper-size
   # run (seed 0); neither changes a frame, so a finished run is refitted
   # and scored again without a render.
-  hand_label: {miss_rate_per_end: 0.07, min_contact_m: 0.058}
+  hand_label: {miss_rate_per_end: 0.075, min_contact_m: 0.058}
 
 world:
   seed: 2
@@ -126,7 +129,9 @@ render:
 # above is an assumption inside its prior, or (status: inferred) fitted to
 # seed 000 Fig. 13's night and day 1.2 m counts (`slsim fit`, 300 frames
 # per condition and point, seed 0; the interval is the profile's 95 %, the
-# grid's ends where it runs off). `slsim unknowns SCENE` lists them.
+# grid's ends where it runs off, the prior's where the grid was cut at it).
+# The lens blur is from the first fit (4-frame metering, 1.5 mm waist), the
+# others from the second. `slsim unknowns SCENE` lists them.
 unknowns:
   - name: laser_power
     fields: [projectors.laser.power_w]
@@ -136,12 +141,15 @@ unknowns:
     source: seed 000 gives no power; 650-660 nm diffractive dot-line modules are sold from 5 to 200 mW (IEC 60825-1 classes 3R to 3B)
     status: inferred
     fitted_to: [bumper_night_1p2m, bumper_day_1p2m]
-    interval: [0.0766, 0.1253]
+    interval: [0.1033, 0.2]
   - name: beam_waist
     fields: [projectors.laser.waist_radius_x_mm, projectors.laser.waist_radius_y_mm]
     unit: mm
     prior: [0.5, 3.0]
     source: collimated laser-diode modules emit beams of 1-6 mm diameter (typical datasheet values)
+    status: inferred
+    fitted_to: [bumper_night_1p2m, bumper_day_1p2m]
+    interval: [0.75, 1.988]
   - name: beam_divergence
     fields: [projectors.laser.divergence_mrad]
     unit: mrad
@@ -165,7 +173,7 @@ unknowns:
     source: seed 000 gives the Roverscape's 8 % mean albedo only; mixed-lithology pea gravel varies pebble to pebble by a factor of 1.1-1.6 (log sigma)
     status: inferred
     fitted_to: [bumper_night_1p2m, bumper_day_1p2m]
-    interval: [0.1, 0.1956]
+    interval: [0.1, 0.2]
   - name: pebble_size
     fields: [world.terrain_mesh.gravel.diameter_m]
     unit: m
@@ -181,7 +189,7 @@ unknowns:
     source: seed 000 Sec VI -- "many false negative errors stemmed from labeling at the transition between clear ground terrain and rock obstacles. These labels have great uncertainty"; a frame early or late per end, from never (0) to four ends in ten
     status: inferred
     fitted_to: [bumper_night_1p2m, bumper_day_1p2m]
-    interval: [0.0256, 0.1242]
+    interval: [0.030, 0.1298]
   - name: label_contact_height
     fields: [hazard.hand_label.min_contact_m]
     unit: m
@@ -189,4 +197,4 @@ unknowns:
     source: seed 000 labelled in the images (Sec V), where a dot a few mm up a rock bedded in 6-13 mm pea gravel sits where it would on the ground; from the rock's foot (0, the geometric label) to 6 cm, where Eq. 8 has moved the dot 9 px at 1.2 m, half the 20 px spacing
     status: inferred
     fitted_to: [bumper_night_1p2m, bumper_day_1p2m]
-    interval: [0.0121, 0.06]
+    interval: [0.0135, 0.06]

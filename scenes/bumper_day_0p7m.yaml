@@ -14,4 +14,4 @@ world:
 # fixed before its set is scored -- the day 1.2 m F1-best T at the fitted
 # values (the protocol puts the dots at 230 DN at either range).
 protocol:
-  threshold_dn: 110
+  threshold_dn: 100

@@ -14,6 +14,9 @@ environment:
 protocol:
   shutter: dots_at_target
   target_dn: 230
+  # 32 clear frames, 352 dots over about 6 m of gravel: 4 frames (44 dots)
+  # left the shutter 3-6 % off the condition's own level (README).
+  metering_frames: 32
 # Seed 000 Sec VI drove the rover by hand: 0-20 cm/s (mostly 10), stopping
 # at obstacles, reversing and weaving past them (slsim.pipeline.drive).
 traverse:

@@ -11,6 +11,9 @@ environment:
 protocol:
   shutter: dots_at_target
   target_dn: 230
+  # 32 clear frames, 352 dots over about 6 m of gravel: 4 frames (44 dots)
+  # left the shutter 3-6 % off the condition's own level (README).
+  metering_frames: 32
   # Longer than the day rule (an unknown, below): 3x puts ~1.4 mm of travel
   # into each night frame at 10 cm/s.
   shutter_scale: 3

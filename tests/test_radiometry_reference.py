@@ -146,8 +146,8 @@ def test_dot_sum_equals_the_power_the_pupil_collects(night_dots):
     scene, rs, passes = night_dots
     img, dots = passes.images["laser_laser"], passes.dots["laser_laser"]
     proj = scene.projectors[0]
-    assert (proj.power_w, proj.grating_efficiency, proj.optics_efficiency) == (0.1003, 0.7, 0.9)
-    beam_w = 0.1003 * 0.7 * 0.9 / 11
+    assert (proj.power_w, proj.grating_efficiency, proj.optics_efficiency) == (0.1265, 0.7, 0.9)
+    beam_w = 0.1265 * 0.7 * 0.9 / 11
     f = scene.camera.lens.focal_length_mm * 1e-3
     pupil_m2 = math.pi * f * f / (1 + 4 * F_NUMBER**2)
     e_per_j = QE * FILTER * LENS * 660e-9 / (H_PLANCK_J_S * C_LIGHT_M_PER_S)

@@ -88,7 +88,7 @@ def test_twice_the_power_gives_twice_the_dot_signal_within_shot_noise(night_set,
     a = read_passes_exr(one / "frames" / "000000.exr")["laser_laser"]
     b = read_passes_exr(two / "frames" / "000000.exr")["laser_laser"]
     src = read_passes_exr(night_set / "frames" / "000000.exr")["laser_laser"]
-    assert np.array_equal(a, src * np.float32(0.02 / 0.1003)) and np.array_equal(b, src * np.float32(0.04 / 0.1003))
+    assert np.array_equal(a, src * np.float32(0.02 / 0.1265)) and np.array_equal(b, src * np.float32(0.04 / 0.1265))
     manifest = json.loads((two / "dataset.json").read_text())
     assert manifest["identity"]["scene"]["projectors"][0]["power_w"] == 0.04
     assert manifest["identity"]["scene"]["camera"]["detector"]["exposure_s"] == 0.0008

@@ -33,7 +33,7 @@ def test_each_fig13_condition_lists_its_unknowns_inside_their_priors(name, extra
         else:
             assert u["status"] == "assumed" and u["interval"] is None
     assert {n for n, u in rows.items() if u["status"] == "inferred"} == {
-        "laser_power", "lens_blur", "gravel_albedo_spread", "label_miss_rate", "label_contact_height"}
+        "laser_power", "beam_waist", "lens_blur", "gravel_albedo_spread", "label_miss_rate", "label_contact_height"}
 
 
 def test_an_unknown_sets_every_field_it_names_and_the_scene_is_checked_again():
@@ -41,7 +41,7 @@ def test_an_unknown_sets_every_field_it_names_and_the_scene_is_checked_again():
     wide = with_values(scene, {"beam_waist": 2.5, "laser_power": 0.12})
     laser = wide.projectors[0]
     assert (laser.waist_radius_x_mm, laser.waist_radius_y_mm, laser.power_w) == (2.5, 2.5, 0.12)
-    assert unknown_value(wide, "beam_waist") == 2.5 and scene.projectors[0].power_w == 0.1003
+    assert unknown_value(wide, "beam_waist") == 2.5 and scene.projectors[0].power_w == 0.1265
     with pytest.raises(ValueError, match="power_w"):
         with_values(scene, {"laser_power": -1.0})  # the model refuses it, naming the field
     with pytest.raises(UnknownError, match="no unknown 'laser_watts'"):
@@ -78,7 +78,7 @@ def test_slsim_unknowns_prints_and_writes_json():
 
 
 #: The values every unknown had before the fit, typed out (scenes/assumed).
-ASSUMED = {"laser_power": 0.05, "lens_blur": 0.0, "gravel_albedo_spread": 0.3}
+ASSUMED = {"laser_power": 0.05, "beam_waist": 1.5, "lens_blur": 0.0, "gravel_albedo_spread": 0.3}
 
 
 @pytest.mark.parametrize("name", ["bumper_night_1p2m", "bumper_day_1p2m", "bumper_day_0p7m"])
