@@ -415,21 +415,37 @@ def test_motion_blur_on_a_slope_the_rover_climbs_leaves_the_dots_still(renderer,
 
     world = "  terrain_mesh: null\n  obstacles: null\n  rocks: []"
     path = _scene_file(tmp_path, scene_dir, world=world, width=320, speed=0.3)
-    path.write_text(path.read_text() + f"terrain: {{slope_deg: 10, slope_azimuth_deg: {slope_azimuth_deg}}}\n"
+    # 256 spp: each dot is a fifth of a pixel here, and at 64 the frame's
+    # dot energy carried 3 % of Monte Carlo noise at a 0.75 mm waist, the
+    # sum's tolerance (0.2 % at 256).
+    path.write_text(path.read_text().replace("laser_spp: 64", "laser_spp: 256")
+                    + f"terrain: {{slope_deg: 10, slope_azimuth_deg: {slope_azimuth_deg}}}\n"
                     "protocol: null\n")
     for name, extra in (("still", []), ("blur", ["--motion-blur-s", 1.0])):
         code, out = _run(path, "-o", tmp_path / name, "--frames", 1, "--exr", *extra)
         assert code == 0, out
     still, blur = (read_passes_exr(tmp_path / n / "frames" / "000000.exr")["laser_laser"].astype(float)
                    for n in ("still", "blur"))
+    from scipy.signal import find_peaks
+
     vv, uu = np.mgrid[0:still.shape[0], 0:still.shape[1]] + 0.5
     for img in (still, blur):
         assert img.sum() > 0
-    centroid = lambda img: np.array([(img * uu).sum(), (img * vv).sum()]) / img.sum()  # noqa: E731
+    # Each dot's centroid in a 5-column window around the still frame's
+    # column peaks (the dots are 5 px apart at this size). The whole
+    # frame's centroid is no measure: at 64 spp each sub-pixel dot's
+    # energy carries Monte Carlo noise, which reweights the 11 dots (0.3 px
+    # at a 0.75 mm waist, 0.01 px at 1,024 spp); per dot it cancels.
+    columns = still.sum(axis=0)
+    peaks, _ = find_peaks(columns, distance=3, height=0.1 * columns.max())
+    assert len(peaks) == 11
+    boxes = [(slice(None), slice(p - 2, p + 3)) for p in peaks]
+    centroids = lambda img: np.array([[(img[b] * uu[b]).sum(), (img[b] * vv[b]).sum()] / img[b].sum()  # noqa: E731
+                                      for b in boxes])
     # The bug this guards against moved them by 1.05 px. What is left was
-    # 0.098 px (azimuth 0) and 0.101 px (180) on one machine, under 0.1 on
-    # another, with the same code: 0.2 px keeps a five-fold margin.
-    assert np.abs(centroid(blur) - centroid(still)).max() < 0.2
+    # 0.007 px per dot at 256 spp (0.025 at 64, at a 0.75 or a 1.5 mm
+    # waist): 0.1 px keeps a four-fold margin over the worse.
+    assert np.abs(centroids(blur) - centroids(still)).max() < 0.1
     assert blur.sum() == pytest.approx(still.sum(), rel=0.03)
 
 

@@ -149,7 +149,7 @@ def test_the_bumpers_centre_dot_contrast_is_eq1_typed_out():
     rho = 0.08
 
     p_beam = 0.050 * 0.7 * 0.9 / 11
-    w = math.hypot(1.5e-3, 1.0e-3 * 1.2)
+    w = math.hypot(0.75e-3, 1.0e-3 * 1.2)  # the fitted waist (scenes/_bumper.yaml)
     box = 4.65e-6 * r_cam / 3.5e-3
     e_pixel = p_beam * erf(box / (math.sqrt(2) * w)) ** 2 / box**2
     sigma = 1.0 / (2 * math.sqrt(2 * math.log(2)))
