@@ -411,6 +411,8 @@ def test_motion_blur_on_a_slope_the_rover_climbs_leaves_the_dots_still(renderer,
     still frame's do. Driving horizontally instead (the rig leaving or
     entering the plane by 0.3 m x sin 10 deg = 5 cm over the exposure)
     moves them by about 2 px."""
+    from scipy.signal import find_peaks
+
     from slsim.products.io import read_passes_exr
 
     world = "  terrain_mesh: null\n  obstacles: null\n  rocks: []"
@@ -418,7 +420,9 @@ def test_motion_blur_on_a_slope_the_rover_climbs_leaves_the_dots_still(renderer,
     # 256 spp: each dot is a fifth of a pixel here, and at 64 the frame's
     # dot energy carried 3 % of Monte Carlo noise at a 0.75 mm waist, the
     # sum's tolerance (0.2 % at 256).
-    path.write_text(path.read_text().replace("laser_spp: 64", "laser_spp: 256")
+    text = path.read_text()
+    assert "laser_spp: 64" in text
+    path.write_text(text.replace("laser_spp: 64", "laser_spp: 256")
                     + f"terrain: {{slope_deg: 10, slope_azimuth_deg: {slope_azimuth_deg}}}\n"
                     "protocol: null\n")
     for name, extra in (("still", []), ("blur", ["--motion-blur-s", 1.0])):
@@ -426,8 +430,6 @@ def test_motion_blur_on_a_slope_the_rover_climbs_leaves_the_dots_still(renderer,
         assert code == 0, out
     still, blur = (read_passes_exr(tmp_path / n / "frames" / "000000.exr")["laser_laser"].astype(float)
                    for n in ("still", "blur"))
-    from scipy.signal import find_peaks
-
     vv, uu = np.mgrid[0:still.shape[0], 0:still.shape[1]] + 0.5
     for img in (still, blur):
         assert img.sum() > 0
