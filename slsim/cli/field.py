@@ -1,7 +1,8 @@
 """``slsim unknowns``, ``slsim fit-power``, ``slsim fit``, ``slsim
-fit-labels`` and ``slsim screen``: the inputs of a scene that no seed paper gives, with their
-priors, sources and status; their screening and their fit to seed 000's
-field counts (README, "Field validation")."""
+fit-labels``, ``slsim screen`` and ``slsim predict``: the inputs of a scene
+that no seed paper gives, with their priors, sources and status; their
+screening, their fit to seed 000's field counts, and the held-out
+condition predicted over the fit (README, "Field validation")."""
 
 from __future__ import annotations
 
@@ -316,3 +317,79 @@ def screen(
         return
     typer.echo(result.table())
     typer.echo(f"screening: {out / 'screening.json'}\nplot: {plot}")
+
+
+def _fit_document(path: Path) -> dict:
+    """``FIT_OUT/fit.json`` read, or exit 2 naming the file."""
+    import json
+
+    doc = path / "fit.json" if path.is_dir() else path
+    try:
+        data = json.loads(doc.read_text())
+    except FileNotFoundError:
+        _fail(f"{doc}: no fit here (run `slsim fit ... -o {path}` first)")
+    except (OSError, ValueError) as exc:
+        _fail(f"{doc}: not a readable fit ({exc})")
+    if not isinstance(data, dict):
+        _fail(f"{doc}: not a `slsim fit` result (no object at the top)")
+    return data
+
+
+@app.command()
+def predict(
+    fit_out: Path = typer.Argument(..., metavar="FIT_OUT", help="A finished `slsim fit -o FIT_OUT` (or its "
+                                   "fit.json).", show_default=False),
+    scene: Path = typer.Argument(..., metavar="SCENE", help="The held-out condition (seed 000's day 0.7 m).",
+                                 show_default=False),
+    out: Path = typer.Option(..., "-o", "--out", help="Folder for the sets and scored cells (resumable), "
+                             "predict.json and predict.png.", show_default=False),
+    threshold_from: str = typer.Option("bumper_day_1p2m", "--threshold-from", help="The fitted condition whose "
+                                       "F1-best T at each cell the held-out one is scored at."),
+    as_json: bool = JsonOpt,
+) -> None:
+    """Predict the held-out Fig. 13 condition blind, with the fit's
+    uncertainty: simulated at every cell of the fit's grid that carries
+    weight, each cell weighted by the fitted conditions' likelihood, and
+    the paper's counts placed on the resulting predictive laws. The fit and
+    the scenes are not changed."""
+    from slsim.pipeline.held_out import plot_held_out, predict_held_out, prediction_text
+    from slsim.products.io import to_json
+    from slsim.scoring.confusion import PAPER_FIG13
+
+    doc = _fit_document(fit_out)
+    cfg = _load(scene)
+    if cfg.name not in PAPER_FIG13:
+        _fail(f"{scene}: {cfg.name!r} is no Fig. 13 condition ({', '.join(PAPER_FIG13)})")
+    _work_dir(out)
+    from slsim.pipeline.held_out import fit_cells
+
+    fitted = doc.get("conditions", [])
+    if threshold_from not in fitted:
+        _fail(f"--threshold-from: {threshold_from!r} is no condition of the fit ({', '.join(fitted)})")
+    try:
+        fit_cells(doc, threshold_from)
+    except (ValueError, KeyError, TypeError) as exc:
+        _fail(f"{fit_out}: {exc}")
+    if cfg.name in fitted:
+        _fail(f"{scene}: {cfg.name} was fitted ({fit_out}), so it cannot be predicted blind")
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    with _run_failures(), Progress(TextColumn("predict"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
+                                   transient=True) as bar:
+        task = bar.add_task("cells", total=None)
+        try:
+            result = predict_held_out(doc, cfg, PAPER_FIG13[cfg.name], out, threshold_from,
+                                      progress=lambda d, t: bar.update(task, completed=d, total=t))
+        except ValueError as exc:
+            _fail(f"{scene}: {exc}")
+        from slsim.products.atomic import committed_files
+
+        document = {"fit": str(fit_out), "frames": doc["frames"], "seed": doc["seed"], **result.to_dict()}
+        with committed_files(out / "predict.json") as (tmp,):
+            tmp.write_text(to_json(document) + "\n")
+        plot = plot_held_out(result, out / "predict.png")
+    if as_json:
+        _print_json({**document, "plot": str(plot)})
+        return
+    typer.echo(prediction_text(result))
+    typer.echo(f"prediction: {out / 'predict.json'}\nplot: {plot}")

@@ -67,10 +67,12 @@ def protocol_exposure_s(scene: Scene, power_w: float, crop: str | None) -> float
 
 
 def score_at_power(folder: Path, power_w: float, work_dir: Path, seed: int | None = None,
-                   params: DetectorParams = DetectorParams(), condition: str | None = None) -> PowerPoint:
+                   params: DetectorParams = DetectorParams(), condition: str | None = None,
+                   threshold_dn: float | None = None) -> PowerPoint:
     """Re-expose the finished set ``folder`` (made with ``--exr``) at
     ``power_w`` under its scene's protocol into ``work_dir`` and score it
-    (module doc); the re-exposed set is removed afterwards."""
+    (module doc) at ``threshold_dn`` where given (else the protocol's fixed
+    T, else the F1-best); the re-exposed set is removed afterwards."""
     from slsim.pipeline.protocol import protocol_threshold
     from slsim.pipeline.reexpose import ReexposeRequest, read_source, run_reexpose
     from slsim.scoring.harness import builtin_detector, score_set
@@ -81,7 +83,7 @@ def score_at_power(folder: Path, power_w: float, work_dir: Path, seed: int | Non
     out = Path(work_dir) / f"{Path(folder).name}_{power_w:.6g}W"
     try:
         run_reexpose(folder, out, ReexposeRequest(laser_power_w=power_w, exposure_s=t, seed=seed, exr=False))
-        fixed = protocol_threshold(source.scene)
+        fixed = protocol_threshold(source.scene) if threshold_dn is None else threshold_dn
         threshold = fixed if fixed is not None else sweep_set(out, params).best_threshold_dn()
         score = score_set(out, builtin_detector(replace(params, threshold_dn=threshold)))
     finally:

@@ -1,0 +1,236 @@
+"""Predict the held-out Fig. 13 condition over the fit's grid, each cell
+weighted by the fitted conditions' likelihood: the blind prediction with
+the fit's uncertainty carried into it (README, "Field validation";
+statistics in :mod:`slsim.scoring.predictive`).
+
+The fit (``slsim fit``, :mod:`slsim.pipeline.joint_fit`) leaves a table of
+log L over (rendered point, laser power), made from the fitted conditions
+alone. This module reads that table and nothing else of theirs but one
+rule: the held-out condition's threshold at a cell is the F1-best T that
+the ``threshold_from`` condition (day 1.2 m) chose at the same cell, the
+rule the shipped 0.7 m scene fixes at the best cell. At every rendered
+point that carries weight, the held-out condition gets its protocol set
+(the fit's frames and seed: common random numbers along each unknown), in
+``OUT/sets/<k>/<condition>``; each of the fit's powers re-exposes it (no
+render) and is scored, the scored cell kept in ``OUT/cells`` so an
+interrupted run resumes where it stopped. A cell whose log L lies more
+than :data:`NEGLIGIBLE_LOG_L` below the maximum weighs under 5e-5 and is
+not simulated (its share is reported).
+
+The held-out condition's counts of the paper enter only the comparison at
+the end; nothing here feeds back into the fit or the scenes.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from slsim.config.models import Scene
+from slsim.scoring.agreement import F1_TOLERANCE
+from slsim.scoring.confusion import Confusion
+from slsim.scoring.predictive import PredictiveCheck, cell_weights, effective_cells
+
+#: Cells this far below the best log L are not simulated (weight < 5e-5 each).
+NEGLIGIBLE_LOG_L = 10.0
+
+
+@dataclass(frozen=True)
+class FitCell:
+    """One cell of the fit's grid: its rendered values, power, log L and
+    the threshold the ``threshold_from`` condition chose there."""
+
+    point: int
+    values: dict
+    power_w: float
+    log_likelihood: float
+    threshold_dn: float
+
+
+def fit_cells(fit_doc: dict, threshold_from: str) -> list[FitCell]:
+    """The fit's cells over its fitted powers (``fit.json``: ``rendered``,
+    ``laser_power_w``, ``fitted_laser_power_w``, ``log_likelihood``,
+    ``points``); ValueError naming the field that is missing or wrong."""
+    from slsim.pipeline.joint_fit import grid_points
+
+    for key in ("rendered", "laser_power_w", "log_likelihood", "points", "frames", "seed", "conditions"):
+        if key not in fit_doc:
+            raise ValueError(f"{key}: missing (not a `slsim fit` result)")
+    if threshold_from not in fit_doc["conditions"]:
+        raise ValueError(f"conditions: {threshold_from!r} was not fitted (the fit has "
+                         f"{', '.join(fit_doc['conditions'])}), so it chose no threshold")
+    points = grid_points(fit_doc["rendered"])
+    powers = [float(p) for p in fit_doc["laser_power_w"]]
+    fitted = [float(p) for p in (fit_doc.get("fitted_laser_power_w") or powers)]
+    table = np.asarray(fit_doc["log_likelihood"], float)
+    if table.shape != (len(points), len(powers)):
+        raise ValueError(f"log_likelihood: shape {table.shape}, but the grid is {len(points)} x {len(powers)}")
+    chosen = {(c["point"], float(c["power_w"])): float(c["threshold_dn"]) for c in fit_doc["points"]
+              if c["condition"] == threshold_from}
+    cells = []
+    for k, point in enumerate(points):
+        for p in fitted:
+            if (k, p) not in chosen:
+                raise ValueError(f"points: no {threshold_from} cell at point {k}, {p:g} W")
+            cells.append(FitCell(k, dict(zip(fit_doc["rendered"], point)), p, float(table[k, powers.index(p)]),
+                                 chosen[(k, p)]))
+    return cells
+
+
+@dataclass(frozen=True)
+class HeldOutPrediction:
+    """The held-out condition at every weighted cell, and its predictive check."""
+
+    condition: str
+    threshold_from: str
+    cells: tuple[FitCell, ...]
+    counts: tuple[Confusion, ...]
+    weights: tuple[float, ...]
+    neglected_weight: float
+    check: PredictiveCheck
+    best: int  # index of the fit's best cell among ``cells``
+
+    def to_dict(self) -> dict:
+        rows = [{"point": c.point, **c.values, "power_w": c.power_w, "threshold_dn": c.threshold_dn,
+                 "fit_log_likelihood": c.log_likelihood, "weight": w, **n.to_dict()}
+                for c, n, w in zip(self.cells, self.counts, self.weights)]
+        b = self.cells[self.best]
+        return {"condition": self.condition, "threshold_from": self.threshold_from,
+                "effective_cells": effective_cells(self.weights), "neglected_weight": self.neglected_weight,
+                "at_best": {"point": b.point, **b.values, "power_w": b.power_w, "threshold_dn": b.threshold_dn,
+                            **self.counts[self.best].to_dict()},
+                "predictive": self.check.to_dict(), "cells": rows}
+
+
+def _cell_path(out: Path, cell: FitCell) -> Path:
+    return out / "cells" / f"{cell.point:04d}_{cell.power_w:.6g}W_{cell.threshold_dn:g}DN.json"
+
+
+def _cached(out: Path, cell: FitCell) -> Confusion | None:
+    path = _cell_path(out, cell)
+    if not path.is_file():
+        return None
+    c = json.loads(path.read_text())
+    return Confusion(c["tp"], c["tn"], c["fp"], c["fn"])
+
+
+def _scored_cell(set_folder: Path, cell: FitCell, out: Path, condition: str) -> Confusion:
+    """The held-out set at ``cell``'s power and threshold, re-exposed,
+    scored and kept in ``out/cells``."""
+    from slsim.pipeline.field_fit import score_at_power
+    from slsim.products.atomic import committed_files
+
+    s = score_at_power(set_folder, cell.power_w, out / "reexposed", condition=condition,
+                       threshold_dn=cell.threshold_dn)
+    with committed_files(_cell_path(out, cell)) as (tmp,):
+        tmp.write_text(json.dumps(s.to_dict()) + "\n")
+    return s.confusion
+
+
+def predict_held_out(fit_doc: dict, scene: Scene, paper: Confusion, out: Path, threshold_from: str,
+                     crop: str | None = "detector", progress=None) -> HeldOutPrediction:
+    """Simulate ``scene`` (the held-out condition) at every weighted cell of
+    the fit ``fit_doc`` and compare its predictive laws with ``paper``'s
+    counts (module doc). ``progress(done, total)`` counts cells."""
+    from slsim.pipeline.joint_fit import condition_set
+
+    if scene.name in fit_doc.get("conditions", ()):
+        raise ValueError(f"{scene.name}: was fitted, so it cannot be predicted blind")
+    cells = fit_cells(fit_doc, threshold_from)
+    for name in fit_doc["rendered"]:
+        if not any(u.name == name for u in scene.unknowns):
+            raise ValueError(f"{scene.name}: has no unknown {name!r}, which the fit rendered")
+    top = max(c.log_likelihood for c in cells)
+    kept = [c for c in cells if c.log_likelihood >= top - NEGLIGIBLE_LOG_L]
+    all_w = cell_weights([c.log_likelihood for c in cells])
+    neglected = float(sum(w for c, w in zip(cells, all_w) if c not in kept))
+    out = Path(out)
+    counts, done = [], 0
+    for k in sorted({c.point for c in kept}):
+        mine = [c for c in kept if c.point == k]
+        known = {id(c): _cached(out, c) for c in mine}
+        folder = None
+        if any(v is None for v in known.values()):  # a point whose cells are all scored needs no set
+            folder = condition_set(scene, mine[0].values, int(fit_doc["frames"]),
+                                   out / "sets" / f"{k:04d}" / scene.name, int(fit_doc["seed"]), crop)
+        for c in mine:
+            counts.append((c, known[id(c)] or _scored_cell(folder, c, out, scene.name)))
+            done += 1
+            if progress:
+                progress(done, len(kept))
+    work = out / "reexposed"
+    if work.is_dir() and not any(work.iterdir()):
+        work.rmdir()
+    order = {id(c): i for i, c in enumerate(kept)}
+    counts.sort(key=lambda t: order[id(t[0])])
+    ordered = tuple(c for c, _ in counts)
+    confusions = tuple(n for _, n in counts)
+    weights = tuple(cell_weights([c.log_likelihood for c in ordered]).tolist())
+    best = int(np.argmax([c.log_likelihood for c in ordered]))  # the first maximum, as the fit's best()
+    return HeldOutPrediction(scene.name, threshold_from, ordered, confusions, weights, neglected,
+                             PredictiveCheck(paper, confusions, weights), best)
+
+
+def plot_held_out(result: HeldOutPrediction, path: Path) -> Path:
+    """The predictive laws of obstacle accuracy, false alarms and F1, with
+    the paper's figure and the point prediction at the fit's best (PNG)."""
+    from slsim.pipeline.figures import pyplot, save_png
+    from slsim.scoring.predictive import f1_draws
+
+    plt = pyplot()
+    d = result.check.to_dict()
+    fig, axes = plt.subplots(1, 3, figsize=(11.0, 3.3))
+    best = result.counts[result.best]
+    for ax, key, label, at_best in ((axes[0], "obstacle_accuracy", "obstacle accuracy", best.obstacle_accuracy),
+                                    (axes[1], "false_alarm_rate", "false-alarm rate", best.false_alarm_rate)):
+        e = d[key]
+        n = e["paper"]["of"]
+        ax.bar(np.arange(n + 1) / n, e["pmf"], width=1.0 / n, color="0.6")
+        ax.axvline(e["paper"]["rate"], color="C3", label=f"paper, p {e['p_value']:.2g}")
+        ax.axvline(at_best, color="k", ls="--", lw=0.8, label="at the fit's best")
+        lo, hi = e["predicted"]["interval_rate"]
+        ax.set_xlim(max(0.0, min(lo, e["paper"]["rate"]) - 0.05), min(1.0, max(hi, e["paper"]["rate"]) + 0.05))
+        ax.set_xlabel(label)
+        ax.legend(fontsize=7)
+    f = f1_draws(list(result.counts), result.weights, result.check.paper.obstacles, result.check.paper.clear)
+    axes[2].hist(f[np.isfinite(f)], bins=60, density=True, color="0.6")
+    axes[2].set_ylabel("predictive density")
+    axes[2].axvline(d["f1"]["paper"]["value"], color="C3", label=f"paper, p {d['f1']['p_value']:.2g}")
+    axes[2].axvline(best.f1, color="k", ls="--", lw=0.8, label="at the fit's best")
+    axes[2].set_xlabel("F1")
+    axes[2].legend(fontsize=7)
+    axes[0].set_ylabel("predictive probability")
+    fig.suptitle(f"{result.condition} predicted blind over the fit's grid "
+                 f"({effective_cells(result.weights):.1f} effective cells)", fontsize=9)
+    return save_png(fig, path)
+
+
+def prediction_text(result: HeldOutPrediction) -> str:
+    """The predictive check as a short table."""
+    d = result.check.to_dict()
+    b = result.counts[result.best]
+    lines = [(f"{result.condition} predicted over the fit's grid ({len(result.cells)} cells, "
+              f"{effective_cells(result.weights):.1f} effective; T from {result.threshold_from} at each cell)"),
+             f"{'figure':<18}{'paper':>10}{'at best':>10}{'predicted, 95 %':>24}{'p':>8}  inside"]
+    for key, label, at_best in (("obstacle_accuracy", "obstacle accuracy", b.obstacle_accuracy),
+                                ("false_alarm_rate", "false alarms", b.false_alarm_rate)):
+        e = d[key]
+        lo, hi = e["predicted"]["interval_count"]
+        paper = f"{e['paper']['count']}/{e['paper']['of']}"
+        predicted = f"{e['predicted']['mean_rate']:.3f} [{lo}, {hi}]"
+        lines.append(f"{label:<18}{paper:>10}{at_best:>10.3f}{predicted:>24}{e['p_value']:>8.3f}  "
+                     f"{'yes' if e['inside'] else 'NO'}")
+    e = d["f1"]
+    lo, hi = e["predicted"]["interval"]
+    predicted = f"{e['predicted']['median']:.3f} [{lo:.3f}, {hi:.3f}]"
+    lines.append(f"{'F1':<18}{e['paper']['value']:>10.3f}{b.f1:>10.3f}{predicted:>24}{e['p_value']:>8.3f}  "
+                 f"{'yes' if e['inside'] else 'NO'}")
+    lines.append(f"F1 within {F1_TOLERANCE:g} of the paper's in {100 * e['share_within_tolerance']:.0f} % "
+                 "of the predictive law")
+    if result.neglected_weight > 0:
+        lines.append(f"cells not simulated (log L more than {NEGLIGIBLE_LOG_L:g} below the best): "
+                     f"weight {result.neglected_weight:.1e}")
+    return "\n".join(lines)
