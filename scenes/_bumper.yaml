@@ -131,7 +131,10 @@ render:
 # per condition and point, seed 0; the interval is the profile's 95 %, the
 # grid's ends where it runs off, the prior's where the grid was cut at it).
 # The lens blur is from the first fit (4-frame metering, 1.5 mm waist), the
-# others from the second. `slsim unknowns SCENE` lists them.
+# others from the second. `slsim unknowns SCENE` lists them. The second
+# fit's maximum is shared by 126 and 160 mW (the same simulated counts at
+# both); the first in grid order is shipped (docs/field-validation.md,
+# "The blind prediction with the fit's uncertainty").
 unknowns:
   - name: laser_power
     fields: [projectors.laser.power_w]

@@ -31,6 +31,26 @@ def test_a_profile_is_the_maximum_over_the_other_unknowns():
     assert power.high == pytest.approx(0.328049, rel=1e-4)
 
 
+def test_cells_that_tie_at_the_maximum_are_all_named():
+    """Two powers with the same counts give the same log L: the best is the
+    first in grid order, and both are listed; a power past the prior is
+    not, though it scores higher."""
+    f = Confusion(tp=90, fn=10, fp=20, tn=380)
+    scored = []
+    for k, spread in enumerate((0.1, 0.2)):
+        for p, (tp, fp) in zip((0.05, 0.1, 0.2, 0.4), ((80, 60), (90, 20), (90, 20), (90, 20))):
+            tp, fp = (tp, fp + 40) if k == 1 else (tp, fp)
+            scored.append({"point": k, "condition": "day", "power_w": p, "tp": tp, "fn": 100 - tp, "fp": fp,
+                           "tn": 400 - fp})
+    scored[3].update(fp=19, tn=381)  # spread 0.1 at 0.4 W: closer still, but past the prior
+    fit = joint_fit.from_scored(scored, {"day": f}, {"gravel_albedo_spread": [0.1, 0.2]}, [0.05, 0.1, 0.2, 0.4],
+                                (0.05, 0.25))
+    assert fit.best() == {"gravel_albedo_spread": 0.1, "laser_power": 0.1}
+    assert fit.tied_best() == [{"gravel_albedo_spread": 0.1, "laser_power": 0.1},
+                               {"gravel_albedo_spread": 0.1, "laser_power": 0.2}]
+    assert fit.to_dict()["tied_best"] == fit.tied_best()
+
+
 def test_the_grid_is_every_combination_with_the_first_unknown_slowest():
     grid = joint_fit.grid_points({"a": [2.0, 1.0], "b": [0.0, 3.0, 6.0]})
     assert grid == [(1.0, 0.0), (1.0, 3.0), (1.0, 6.0), (2.0, 0.0), (2.0, 3.0), (2.0, 6.0)]

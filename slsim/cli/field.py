@@ -264,6 +264,11 @@ def fit(
     typer.echo(f"fitted jointly to {', '.join(sorted(cfgs))} ({frames} frames per condition and point):")
     for name, p in result.profiles.items():
         typer.echo(f"  {name}: {interval_text(p, 'W' if name == 'laser_power' else '')}")
+    ties = result.tied_best()
+    if len(ties) > 1:
+        typer.echo(f"  the maximum is shared by {len(ties)} cells (the best values are the first, in grid order):")
+        for cell in ties:
+            typer.echo("    " + ", ".join(f"{n} {v:.4g}" for n, v in cell.items()))
     typer.echo(f"fit: {out / 'fit.json'}\nplot: {plot}")
 
 

@@ -36,6 +36,8 @@ from slsim.scoring.likelihood import ProfileFit, profile_fit, simulated_log_like
 
 #: The unknown fitted by re-exposure rather than by rendering.
 POWER = "laser_power"
+#: Cells whose log L differs by less than this from the maximum tie with it.
+TIE_LOG_L = 1e-9
 
 
 @dataclass(frozen=True)
@@ -52,17 +54,31 @@ class JointFit:
     #: The powers the fit ranges over (those inside the prior).
     fitted_powers_w: tuple[float, ...] = ()
 
+    def _fitted_columns(self) -> list[int]:
+        return [self.powers_w.index(p) for p in self.fitted_powers_w] or list(range(len(self.powers_w)))
+
     def best(self) -> dict[str, float]:
-        """The values at the maximum over the fitted powers."""
-        cols = [self.powers_w.index(p) for p in self.fitted_powers_w] or list(range(len(self.powers_w)))
+        """The values at the maximum over the fitted powers (the first in
+        grid order where cells tie: :meth:`tied_best` lists them)."""
+        cols = self._fitted_columns()
         sub = self.log_likelihood[:, cols]
         k, j = np.unravel_index(int(np.nanargmax(sub)), sub.shape)
         return {**dict(zip(self.rendered, self.points[k])), POWER: self.powers_w[cols[j]]}
 
+    def tied_best(self, tolerance: float = TIE_LOG_L) -> list[dict[str, float]]:
+        """Every cell whose log L is within ``tolerance`` of the maximum, in
+        grid order: more than one where the counts cannot choose (the same
+        simulated counts at two powers give the same log L)."""
+        cols = self._fitted_columns()
+        sub = self.log_likelihood[:, cols]
+        top = float(np.nanmax(sub))
+        return [{**dict(zip(self.rendered, self.points[k])), POWER: self.powers_w[cols[j]]}
+                for k, j in zip(*np.nonzero(sub >= top - tolerance))]
+
     def to_dict(self) -> dict:
         return {"rendered": {n: list(v) for n, v in self.rendered.items()}, "laser_power_w": list(self.powers_w),
                 "fitted_laser_power_w": list(self.fitted_powers_w),
-                "best": self.best(), "profiles": {n: p.to_dict() for n, p in self.profiles.items()},
+                "best": self.best(), "tied_best": self.tied_best(), "profiles": {n: p.to_dict() for n, p in self.profiles.items()},
                 "log_likelihood": self.log_likelihood.tolist(), "points": list(self.scored)}
 
 
