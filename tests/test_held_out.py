@@ -32,9 +32,13 @@ def _fit_doc():
             "fitted_laser_power_w": POWERS, "log_likelihood": ll, "points": points}
 
 
-class _Scene:
-    name = "held"
-    unknowns = [type("U", (), {"name": "gravel_albedo_spread"})()]
+def _scene(**changes):
+    """The shipped held-out scene (its frames are never made here: the set
+    and the scoring are stand-ins), with ``changes`` to its unknowns."""
+    from slsim.config import load_scene
+    from slsim.config.unknowns import with_values
+
+    return with_values(load_scene(ROOT / "scenes" / "bumper_day_0p7m.yaml"), changes)
 
 
 def _fakes(monkeypatch, calls):
@@ -56,7 +60,7 @@ def test_each_cell_is_scored_at_the_day_threshold_of_that_cell_and_weighted_by_t
     calls = {"sets": [], "scores": []}
     _fakes(monkeypatch, calls)
     paper = Confusion(tp=117, fn=2, fp=15, tn=395)
-    r = held_out.predict_held_out(_fit_doc(), _Scene(), paper, tmp_path, "day")
+    r = held_out.predict_held_out(_fit_doc(), _scene(), paper, tmp_path, "day")
     # point 1 lies 38 below the best: not rendered; point 0 at 0.05 W (48 below) not scored
     assert calls["sets"] == [(0.1, 30, 4)]
     assert sorted(calls["scores"]) == [(0.1, 101.0), (0.2, 102.0)]
@@ -71,19 +75,22 @@ def test_each_cell_is_scored_at_the_day_threshold_of_that_cell_and_weighted_by_t
     # a rerun resumes from the scored cells: nothing is scored or made twice
     calls["scores"].clear()
     calls["sets"].clear()
-    again = held_out.predict_held_out(_fit_doc(), _Scene(), paper, tmp_path, "day")
+    again = held_out.predict_held_out(_fit_doc(), _scene(), paper, tmp_path, "day")
     assert calls["scores"] == calls["sets"] == [] and again.to_dict() == r.to_dict()
     # one lost cell is scored again, and only it
     next((tmp_path / "cells").glob("0000_0.1W_*")).unlink()
-    held_out.predict_held_out(_fit_doc(), _Scene(), paper, tmp_path, "day")
+    held_out.predict_held_out(_fit_doc(), _scene(), paper, tmp_path, "day")
     assert calls["scores"] == [(0.1, 101.0)] and calls["sets"] == [(0.1, 30, 4)]
+    # cells scored for another scene are refused, not reused
+    with pytest.raises(held_out.StaleCell, match="cells/0000_0.1W_101DN.json: scored for another scene"):
+        held_out.predict_held_out(_fit_doc(), _scene(beam_waist=1.5), paper, tmp_path, "day")
 
 
 def test_a_fitted_condition_or_a_broken_fit_is_refused(tmp_path):
     doc = _fit_doc()
     with pytest.raises(ValueError, match="was fitted"):
-        scene = type("S", (_Scene,), {"name": "day"})()
-        held_out.predict_held_out(doc, scene, Confusion(1, 1, 1, 1), tmp_path, "day")
+        held_out.predict_held_out(dict(doc, conditions=["day", "bumper_day_0p7m"]), _scene(),
+                                  Confusion(1, 1, 1, 1), tmp_path, "day")
     with pytest.raises(ValueError, match="'night2' was not fitted"):
         held_out.fit_cells(doc, "night2")
     broken = dict(doc, log_likelihood=[[0.0]])
@@ -128,7 +135,7 @@ def test_slsim_predict_refuses_bad_input_with_one_line(tmp_path, case, message):
 def test_the_text_and_plot_of_a_prediction(monkeypatch, tmp_path):
     calls = {"sets": [], "scores": []}
     _fakes(monkeypatch, calls)
-    r = held_out.predict_held_out(_fit_doc(), _Scene(), Confusion(tp=117, fn=2, fp=15, tn=395), tmp_path, "day")
+    r = held_out.predict_held_out(_fit_doc(), _scene(), Confusion(tp=117, fn=2, fp=15, tn=395), tmp_path, "day")
     text = held_out.prediction_text(r)
     assert "false alarms" in text and "15/410" in text and "1.6 effective" in text
     png = held_out.plot_held_out(r, tmp_path / "p.png")

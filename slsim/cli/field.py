@@ -357,7 +357,7 @@ def predict(
     weight, each cell weighted by the fitted conditions' likelihood, and
     the paper's counts placed on the resulting predictive laws. The fit and
     the scenes are not changed."""
-    from slsim.pipeline.held_out import plot_held_out, predict_held_out, prediction_text
+    from slsim.pipeline.held_out import StaleCell, plot_held_out, predict_held_out, prediction_text
     from slsim.products.io import to_json
     from slsim.scoring.confusion import PAPER_FIG13
 
@@ -385,6 +385,8 @@ def predict(
         try:
             result = predict_held_out(doc, cfg, PAPER_FIG13[cfg.name], out, threshold_from,
                                       progress=lambda d, t: bar.update(task, completed=d, total=t))
+        except StaleCell as exc:
+            _fail(str(exc))
         except ValueError as exc:
             _fail(f"{scene}: {exc}")
         from slsim.products.atomic import committed_files

@@ -105,19 +105,42 @@ class HeldOutPrediction:
                 "predictive": self.check.to_dict(), "cells": rows}
 
 
+class StaleCell(ValueError):
+    """A scored cell in ``OUT/cells`` made for another scene, fit point,
+    frame count, seed or crop."""
+
+
 def _cell_path(out: Path, cell: FitCell) -> Path:
     return out / "cells" / f"{cell.point:04d}_{cell.power_w:.6g}W_{cell.threshold_dn:g}DN.json"
 
 
-def _cached(out: Path, cell: FitCell) -> Confusion | None:
+def cell_key(scene: Scene, cell: FitCell, frames: int, seed: int, crop: str | None) -> str:
+    """What a scored cell depends on, as a digest: the scene at the cell's
+    values (as its frames depend on it), the set's frames, seed and crop,
+    the power and the threshold."""
+    import hashlib
+
+    from slsim.config.unknowns import with_values
+    from slsim.pipeline.sets import rendered_scene
+    from slsim.products.io import to_json
+
+    what = {"scene": rendered_scene(with_values(scene, cell.values)), "frames": frames, "seed": seed, "crop": crop,
+            "power_w": cell.power_w, "threshold_dn": cell.threshold_dn}
+    return hashlib.sha256(to_json(what).encode()).hexdigest()
+
+
+def _cached(out: Path, cell: FitCell, key: str) -> Confusion | None:
     path = _cell_path(out, cell)
     if not path.is_file():
         return None
     c = json.loads(path.read_text())
+    if c.get("key") != key:
+        raise StaleCell(f"{path}: scored for another scene, fit point, frame count, seed or crop; "
+                        "give a new -o (or remove its cells/ and sets/)")
     return Confusion(c["tp"], c["tn"], c["fp"], c["fn"])
 
 
-def _scored_cell(set_folder: Path, cell: FitCell, out: Path, condition: str) -> Confusion:
+def _scored_cell(set_folder: Path, cell: FitCell, out: Path, condition: str, key: str) -> Confusion:
     """The held-out set at ``cell``'s power and threshold, re-exposed,
     scored and kept in ``out/cells``."""
     from slsim.pipeline.field_fit import score_at_power
@@ -126,7 +149,7 @@ def _scored_cell(set_folder: Path, cell: FitCell, out: Path, condition: str) -> 
     s = score_at_power(set_folder, cell.power_w, out / "reexposed", condition=condition,
                        threshold_dn=cell.threshold_dn)
     with committed_files(_cell_path(out, cell)) as (tmp,):
-        tmp.write_text(json.dumps(s.to_dict()) + "\n")
+        tmp.write_text(json.dumps({**s.to_dict(), "key": key}) + "\n")
     return s.confusion
 
 
@@ -151,13 +174,14 @@ def predict_held_out(fit_doc: dict, scene: Scene, paper: Confusion, out: Path, t
     counts, done = [], 0
     for k in sorted({c.point for c in kept}):
         mine = [c for c in kept if c.point == k]
-        known = {id(c): _cached(out, c) for c in mine}
+        keys = {id(c): cell_key(scene, c, int(fit_doc["frames"]), int(fit_doc["seed"]), crop) for c in mine}
+        known = {id(c): _cached(out, c, keys[id(c)]) for c in mine}
         folder = None
         if any(v is None for v in known.values()):  # a point whose cells are all scored needs no set
             folder = condition_set(scene, mine[0].values, int(fit_doc["frames"]),
                                    out / "sets" / f"{k:04d}" / scene.name, int(fit_doc["seed"]), crop)
         for c in mine:
-            counts.append((c, known[id(c)] or _scored_cell(folder, c, out, scene.name)))
+            counts.append((c, known[id(c)] or _scored_cell(folder, c, out, scene.name, keys[id(c)])))
             done += 1
             if progress:
                 progress(done, len(kept))
