@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from support import ROOT
 
-from slsim.pipeline import field_fit, held_out, joint_fit
+from slsim.pipeline import field_fit, held_out, joint_fit, label_fit
 from slsim.scoring.confusion import Confusion
 
 POWERS = [0.05, 0.1, 0.2]
@@ -50,10 +50,21 @@ def _fakes(monkeypatch, calls):
         calls["scores"].append((power_w, threshold_dn))
         fp = int(threshold_dn) - 95  # the count tells which threshold was used
         c = Confusion(tp=90, fn=10, fp=fp, tn=200 - fp)
-        return field_fit.PowerPoint(condition, power_w, None, threshold_dn, c)
+        return field_fit.PowerPoint(condition, power_w, None, threshold_dn, c, dict(enumerate(VERDICTS)))
+
+    def fake_frames(folder, verdicts):
+        return np.array(HAZARD), np.array(CONTACT_M, float), np.array([verdicts[i] for i in range(len(HAZARD))])
 
     monkeypatch.setattr(joint_fit, "condition_set", fake_set)
     monkeypatch.setattr(field_fit, "score_at_power", fake_score)
+    monkeypatch.setattr(label_fit, "set_frames", fake_frames)
+
+
+#: Ten frames in time order: one encounter, frames 3-6, whose dots reach
+#: 1 cm, 10 cm, 10 cm and 1 cm up the rock; the detector calls frames 3-6.
+HAZARD = [False] * 3 + [True] * 4 + [False] * 3
+CONTACT_M = [None] * 3 + [0.01, 0.1, 0.1, 0.01] + [None] * 3
+VERDICTS = HAZARD
 
 
 def test_each_cell_is_scored_at_the_day_threshold_of_that_cell_and_weighted_by_the_fit(monkeypatch, tmp_path):
@@ -142,3 +153,22 @@ def test_the_text_and_plot_of_a_prediction(monkeypatch, tmp_path):
     assert png.stat().st_size > 1000
     d = r.to_dict()
     assert d["at_best"]["power_w"] == 0.2 and np.isclose(sum(c["weight"] for c in d["cells"]), 1.0)
+
+
+def test_the_labeller_scores_each_cell_from_its_frames(monkeypatch, tmp_path):
+    """With the scene's labeller at no end errors and a 5 cm contact
+    height, frames 3 and 6 (dots 1 cm up) are clear to it: the detector's
+    calls there become false alarms -- TP 2, FP 2, FN 0, TN 6 of the ten
+    typed frames -- while the exact label keeps them obstacles. A rerun
+    from the stored cells gives the same."""
+    calls = {"sets": [], "scores": []}
+    _fakes(monkeypatch, calls)
+    scene = _scene(label_miss_rate=0.0, label_contact_height=0.05)
+    paper = Confusion(tp=117, fn=2, fp=15, tn=395)
+    r = held_out.predict_held_out(_fit_doc(), scene, paper, tmp_path, "day")
+    assert r.labeller == {"miss_rate_per_end": 0.0, "min_contact_m": 0.05}
+    assert r.hand_counts == (Confusion(tp=2, tn=6, fp=2, fn=0),) * 2
+    assert r.to_dict()["hand_label"]["at_best"]["fp"] == 2
+    again = held_out.predict_held_out(_fit_doc(), scene, paper, tmp_path, "day")
+    assert again.hand_counts == r.hand_counts and len(calls["scores"]) == 2
+    assert "with the paper's hand labels modelled" in held_out.prediction_text(r)

@@ -19,7 +19,7 @@ shutter moves with the power is approximate in that one respect.
 from __future__ import annotations
 
 import shutil
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from slsim.config.models import Scene
@@ -37,6 +37,8 @@ class PowerPoint:
     exposure_s: float | None
     threshold_dn: float
     confusion: Confusion
+    #: The detector's verdict per frame index (not in :meth:`to_dict`).
+    verdicts: dict | None = field(default=None, compare=False, repr=False)
 
     def to_dict(self) -> dict:
         return {"condition": self.condition, "power_w": self.power_w, "exposure_s": self.exposure_s,
@@ -88,7 +90,8 @@ def score_at_power(folder: Path, power_w: float, work_dir: Path, seed: int | Non
         score = score_set(out, builtin_detector(replace(params, threshold_dn=threshold)))
     finally:
         shutil.rmtree(out, ignore_errors=True)
-    return PowerPoint(condition or source.scene.name, power_w, t, threshold, score.confusion())
+    return PowerPoint(condition or source.scene.name, power_w, t, threshold, score.confusion(),
+                      {f.index: f.predicted for f in score.frames})
 
 
 @dataclass(frozen=True)

@@ -82,7 +82,9 @@ def fit_cells(fit_doc: dict, threshold_from: str) -> list[FitCell]:
 
 @dataclass(frozen=True)
 class HeldOutPrediction:
-    """The held-out condition at every weighted cell, and its predictive check."""
+    """The held-out condition at every weighted cell, and its predictive
+    check on the exact label and, where the scene models the paper's
+    labeller (``hazard.hand_label``), on that labeller's counts too."""
 
     condition: str
     threshold_from: str
@@ -92,17 +94,32 @@ class HeldOutPrediction:
     neglected_weight: float
     check: PredictiveCheck
     best: int  # index of the fit's best cell among ``cells``
+    labeller: dict | None = None
+    hand_counts: tuple[Confusion, ...] | None = None
+
+    @property
+    def hand_check(self) -> PredictiveCheck | None:
+        """The check on the labeller's counts (rounded to whole frames, as ``slsim fig13`` scores them)."""
+        return None if self.hand_counts is None else PredictiveCheck(self.check.paper, self.hand_counts, self.weights)
 
     def to_dict(self) -> dict:
-        rows = [{"point": c.point, **c.values, "power_w": c.power_w, "threshold_dn": c.threshold_dn,
-                 "fit_log_likelihood": c.log_likelihood, "weight": w, **n.to_dict()}
-                for c, n, w in zip(self.cells, self.counts, self.weights)]
+        rows = []
+        for i, (c, n, w) in enumerate(zip(self.cells, self.counts, self.weights)):
+            row = {"point": c.point, **c.values, "power_w": c.power_w, "threshold_dn": c.threshold_dn,
+                   "fit_log_likelihood": c.log_likelihood, "weight": w, **n.to_dict()}
+            if self.hand_counts is not None:
+                row["hand_label"] = self.hand_counts[i].to_dict()
+            rows.append(row)
         b = self.cells[self.best]
-        return {"condition": self.condition, "threshold_from": self.threshold_from,
-                "effective_cells": effective_cells(self.weights), "neglected_weight": self.neglected_weight,
-                "at_best": {"point": b.point, **b.values, "power_w": b.power_w, "threshold_dn": b.threshold_dn,
-                            **self.counts[self.best].to_dict()},
-                "predictive": self.check.to_dict(), "cells": rows}
+        doc = {"condition": self.condition, "threshold_from": self.threshold_from,
+               "effective_cells": effective_cells(self.weights), "neglected_weight": self.neglected_weight,
+               "at_best": {"point": b.point, **b.values, "power_w": b.power_w, "threshold_dn": b.threshold_dn,
+                           **self.counts[self.best].to_dict()},
+               "predictive": self.check.to_dict()}
+        if self.hand_check is not None:
+            doc["hand_label"] = {**self.labeller, "at_best": self.hand_counts[self.best].to_dict(),
+                                 "predictive": self.hand_check.to_dict()}
+        return {**doc, "cells": rows}
 
 
 class StaleCell(ValueError):
@@ -129,28 +146,55 @@ def cell_key(scene: Scene, cell: FitCell, frames: int, seed: int, crop: str | No
     return hashlib.sha256(to_json(what).encode()).hexdigest()
 
 
-def _cached(out: Path, cell: FitCell, key: str) -> Confusion | None:
+@dataclass(frozen=True)
+class ScoredCell:
+    """A held-out set scored at one cell: its counts on the exact label,
+    and per frame (time order) the geometric label, the dot's contact
+    height up the obstacle [m] (NaN: none recorded) and the verdict, from
+    which a model of the paper's labeller scores it too."""
+
+    confusion: Confusion
+    hazard: np.ndarray
+    contact_m: np.ndarray
+    predicted: np.ndarray
+
+    def to_dict(self) -> dict:
+        return {**self.confusion.to_dict(),
+                "frames": {"hazard": self.hazard.tolist(), "predicted": self.predicted.tolist(),
+                           "contact_m": [None if np.isnan(v) else float(v) for v in self.contact_m]}}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> ScoredCell:
+        f = d["frames"]
+        contact = np.array([np.nan if v is None else v for v in f["contact_m"]], float)
+        return cls(Confusion(d["tp"], d["tn"], d["fp"], d["fn"]), np.array(f["hazard"], bool), contact,
+                   np.array(f["predicted"], bool))
+
+
+def _cached(out: Path, cell: FitCell, key: str) -> ScoredCell | None:
     path = _cell_path(out, cell)
     if not path.is_file():
         return None
     c = json.loads(path.read_text())
-    if c.get("key") != key:
+    if c.get("key") != key or "frames" not in c:
         raise StaleCell(f"{path}: scored for another scene, fit point, frame count, seed or crop; "
                         "give a new -o (or remove its cells/ and sets/)")
-    return Confusion(c["tp"], c["tn"], c["fp"], c["fn"])
+    return ScoredCell.from_dict(c)
 
 
-def _scored_cell(set_folder: Path, cell: FitCell, out: Path, condition: str, key: str) -> Confusion:
+def _scored_cell(set_folder: Path, cell: FitCell, out: Path, condition: str, key: str) -> ScoredCell:
     """The held-out set at ``cell``'s power and threshold, re-exposed,
     scored and kept in ``out/cells``."""
     from slsim.pipeline.field_fit import score_at_power
+    from slsim.pipeline.label_fit import set_frames
     from slsim.products.atomic import committed_files
 
     s = score_at_power(set_folder, cell.power_w, out / "reexposed", condition=condition,
                        threshold_dn=cell.threshold_dn)
+    scored = ScoredCell(s.confusion, *set_frames(set_folder, s.verdicts))
     with committed_files(_cell_path(out, cell)) as (tmp,):
-        tmp.write_text(json.dumps({**s.to_dict(), "key": key}) + "\n")
-    return s.confusion
+        tmp.write_text(json.dumps({**s.to_dict(), **scored.to_dict(), "key": key}) + "\n")
+    return scored
 
 
 def predict_held_out(fit_doc: dict, scene: Scene, paper: Confusion, out: Path, threshold_from: str,
@@ -191,38 +235,60 @@ def predict_held_out(fit_doc: dict, scene: Scene, paper: Confusion, out: Path, t
     order = {id(c): i for i, c in enumerate(kept)}
     counts.sort(key=lambda t: order[id(t[0])])
     ordered = tuple(c for c, _ in counts)
-    confusions = tuple(n for _, n in counts)
+    confusions = tuple(n.confusion for _, n in counts)
     weights = tuple(cell_weights([c.log_likelihood for c in ordered]).tolist())
     best = int(np.argmax([c.log_likelihood for c in ordered]))  # the first maximum, as the fit's best()
+    labeller, hand = _labeller(scene), None
+    if labeller is not None:
+        hand = tuple(labeller.counts(n.hazard, n.contact_m, n.predicted)[1] for _, n in counts)
     return HeldOutPrediction(scene.name, threshold_from, ordered, confusions, weights, neglected,
-                             PredictiveCheck(paper, confusions, weights), best)
+                             PredictiveCheck(paper, confusions, weights), best,
+                             None if labeller is None else labeller.to_dict(), hand)
+
+
+def _labeller(scene: Scene):
+    """The scene's model of the paper's hand labels, or None (the exact label)."""
+    from slsim.scoring.labelling import HandLabeller
+
+    h = scene.hazard.hand_label if scene.hazard is not None else None
+    return None if h is None else HandLabeller(h.miss_rate_per_end, h.min_contact_m)
 
 
 def plot_held_out(result: HeldOutPrediction, path: Path) -> Path:
     """The predictive laws of obstacle accuracy, false alarms and F1, with
-    the paper's figure and the point prediction at the fit's best (PNG)."""
+    the paper's figure and the point prediction at the fit's best; the
+    labeller's laws as outlines where the scene models it (PNG)."""
     from slsim.pipeline.figures import pyplot, save_png
     from slsim.scoring.predictive import f1_draws
 
     plt = pyplot()
     d = result.check.to_dict()
+    hand = None if result.hand_check is None else result.hand_check.to_dict()
     fig, axes = plt.subplots(1, 3, figsize=(11.0, 3.3))
     best = result.counts[result.best]
     for ax, key, label, at_best in ((axes[0], "obstacle_accuracy", "obstacle accuracy", best.obstacle_accuracy),
                                     (axes[1], "false_alarm_rate", "false-alarm rate", best.false_alarm_rate)):
         e = d[key]
         n = e["paper"]["of"]
-        ax.bar(np.arange(n + 1) / n, e["pmf"], width=1.0 / n, color="0.6")
-        ax.axvline(e["paper"]["rate"], color="C3", label=f"paper, p {e['p_value']:.2g}")
+        ax.bar(np.arange(n + 1) / n, e["pmf"], width=1.0 / n, color="0.6", label="exact label")
+        if hand is not None:
+            ax.step(np.arange(n + 1) / n, hand[key]["pmf"], where="mid", color="C0", lw=0.9,
+                    label=f"labeller modelled, p {hand[key]['p_value']:.2g}")
+        ax.axvline(e["paper"]["rate"], color="C3", label=f"paper; exact-label p {e['p_value']:.2g}")
         ax.axvline(at_best, color="k", ls="--", lw=0.8, label="at the fit's best")
         lo, hi = e["predicted"]["interval_rate"]
         ax.set_xlim(max(0.0, min(lo, e["paper"]["rate"]) - 0.05), min(1.0, max(hi, e["paper"]["rate"]) + 0.05))
         ax.set_xlabel(label)
         ax.legend(fontsize=7)
     f = f1_draws(list(result.counts), result.weights, result.check.paper.obstacles, result.check.paper.clear)
-    axes[2].hist(f[np.isfinite(f)], bins=60, density=True, color="0.6")
+    axes[2].hist(f[np.isfinite(f)], bins=60, density=True, color="0.6", label="exact label")
+    if hand is not None:
+        g = f1_draws(list(result.hand_counts), result.weights, result.check.paper.obstacles,
+                     result.check.paper.clear)
+        axes[2].hist(g[np.isfinite(g)], bins=60, density=True, histtype="step", color="C0",
+                     label=f"labeller modelled, p {hand['f1']['p_value']:.2g}")
     axes[2].set_ylabel("predictive density")
-    axes[2].axvline(d["f1"]["paper"]["value"], color="C3", label=f"paper, p {d['f1']['p_value']:.2g}")
+    axes[2].axvline(d["f1"]["paper"]["value"], color="C3", label=f"paper; exact-label p {d['f1']['p_value']:.2g}")
     axes[2].axvline(best.f1, color="k", ls="--", lw=0.8, label="at the fit's best")
     axes[2].set_xlabel("F1")
     axes[2].legend(fontsize=7)
@@ -232,28 +298,37 @@ def plot_held_out(result: HeldOutPrediction, path: Path) -> Path:
     return save_png(fig, path)
 
 
-def prediction_text(result: HeldOutPrediction) -> str:
-    """The predictive check as a short table."""
-    d = result.check.to_dict()
-    b = result.counts[result.best]
-    lines = [(f"{result.condition} predicted over the fit's grid ({len(result.cells)} cells, "
-              f"{effective_cells(result.weights):.1f} effective; T from {result.threshold_from} at each cell)"),
-             f"{'figure':<18}{'paper':>10}{'at best':>10}{'predicted, 95 %':>24}{'p':>8}  inside"]
-    for key, label, at_best in (("obstacle_accuracy", "obstacle accuracy", b.obstacle_accuracy),
-                                ("false_alarm_rate", "false alarms", b.false_alarm_rate)):
+def _check_lines(check: PredictiveCheck, at_best: Confusion) -> list[str]:
+    d = check.to_dict()
+    lines = [f"{'figure':<18}{'paper':>10}{'at best':>10}{'predicted, 95 %':>24}{'p':>8}  inside"]
+    for key, label, rate in (("obstacle_accuracy", "obstacle accuracy", at_best.obstacle_accuracy),
+                             ("false_alarm_rate", "false alarms", at_best.false_alarm_rate)):
         e = d[key]
         lo, hi = e["predicted"]["interval_count"]
         paper = f"{e['paper']['count']}/{e['paper']['of']}"
         predicted = f"{e['predicted']['mean_rate']:.3f} [{lo}, {hi}]"
-        lines.append(f"{label:<18}{paper:>10}{at_best:>10.3f}{predicted:>24}{e['p_value']:>8.3f}  "
+        lines.append(f"{label:<18}{paper:>10}{rate:>10.3f}{predicted:>24}{e['p_value']:>8.3f}  "
                      f"{'yes' if e['inside'] else 'NO'}")
     e = d["f1"]
     lo, hi = e["predicted"]["interval"]
     predicted = f"{e['predicted']['median']:.3f} [{lo:.3f}, {hi:.3f}]"
-    lines.append(f"{'F1':<18}{e['paper']['value']:>10.3f}{b.f1:>10.3f}{predicted:>24}{e['p_value']:>8.3f}  "
+    lines.append(f"{'F1':<18}{e['paper']['value']:>10.3f}{at_best.f1:>10.3f}{predicted:>24}{e['p_value']:>8.3f}  "
                  f"{'yes' if e['inside'] else 'NO'}")
     lines.append(f"F1 within {F1_TOLERANCE:g} of the paper's in {100 * e['share_within_tolerance']:.0f} % "
                  "of the predictive law")
+    return lines
+
+
+def prediction_text(result: HeldOutPrediction) -> str:
+    """The predictive check as a short table (and again with the labeller modelled)."""
+    lines = [(f"{result.condition} predicted over the fit's grid ({len(result.cells)} cells, "
+              f"{effective_cells(result.weights):.1f} effective; T from {result.threshold_from} at each cell), "
+              "exact label:"), *_check_lines(result.check, result.counts[result.best])]
+    if result.hand_check is not None:
+        lab = result.labeller
+        lines += [(f"with the paper's hand labels modelled (hazard.hand_label: miss rate per end "
+                   f"{lab['miss_rate_per_end']:g}, contact {lab['min_contact_m']:g} m), counts rounded to frames:"),
+                  *_check_lines(result.hand_check, result.hand_counts[result.best])]
     if result.neglected_weight > 0:
         lines.append(f"cells not simulated (log L more than {NEGLIGIBLE_LOG_L:g} below the best): "
                      f"weight {result.neglected_weight:.1e}")
