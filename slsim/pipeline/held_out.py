@@ -12,8 +12,12 @@ rule the shipped 0.7 m scene fixes at the best cell. At every rendered
 point that carries weight, the held-out condition gets its protocol set
 (the fit's frames and seed: common random numbers along each unknown), in
 ``OUT/sets/<k>/<condition>``; each of the fit's powers re-exposes it (no
-render) and is scored, the scored cell kept in ``OUT/cells`` so an
-interrupted run resumes where it stopped. A cell whose log L lies more
+render) and is scored on the exact label, the scored cell kept in
+``OUT/cells`` (with its per-frame verdicts and labels, and a digest of
+what it depends on, :func:`cell_key`) so an interrupted run resumes where
+it stopped. Where the scene models the paper's labeller
+(``hazard.hand_label``), each cell is scored with it too, from the kept
+verdicts, as ``slsim fig13`` does. A cell whose log L lies more
 than :data:`NEGLIGIBLE_LOG_L` below the maximum weighs under 5e-5 and is
 not simulated (its share is reported).
 
