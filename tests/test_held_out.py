@@ -172,3 +172,18 @@ def test_the_labeller_scores_each_cell_from_its_frames(monkeypatch, tmp_path):
     again = held_out.predict_held_out(_fit_doc(), scene, paper, tmp_path, "day")
     assert again.hand_counts == r.hand_counts and len(calls["scores"]) == 2
     assert "with the paper's hand labels modelled" in held_out.prediction_text(r)
+
+
+def test_a_second_point_is_scored_at_its_own_thresholds(monkeypatch, tmp_path):
+    """Both points carry weight: each cell gets the day threshold of its
+    own point and power (typed in :func:`_fit_doc`: 100 + 10 k + j)."""
+    calls = {"sets": [], "scores": []}
+    _fakes(monkeypatch, calls)
+    doc = _fit_doc()
+    doc["log_likelihood"] = [[-50.0, -2.0, -2.0], [-50.0, -50.0, -2.0]]
+    r = held_out.predict_held_out(doc, _scene(), Confusion(tp=117, fn=2, fp=15, tn=395), tmp_path, "day")
+    assert calls["sets"] == [(0.1, 30, 4), (0.2, 30, 4)]
+    assert [(c.point, c.power_w, c.threshold_dn) for c in r.cells] == [(0, 0.1, 101.0), (0, 0.2, 102.0),
+                                                                        (1, 0.2, 112.0)]
+    assert sorted(calls["scores"]) == [(0.1, 101.0), (0.2, 102.0), (0.2, 112.0)]
+    assert list(r.weights) == pytest.approx([1 / 3] * 3)
