@@ -250,8 +250,7 @@ def _hand_labeller(cfg):
     (:class:`~slsim.scoring.labelling.HandLabeller`); None: the geometric label."""
     from slsim.scoring.labelling import HandLabeller
 
-    h = cfg.hazard.hand_label if cfg.hazard is not None else None
-    return None if h is None else HandLabeller(h.miss_rate_per_end, h.min_contact_m)
+    return HandLabeller.of_scene(cfg)
 
 
 def _hand_labelled(folder: Path, score, labeller):

@@ -215,9 +215,9 @@ def predict_held_out(fit_doc: dict, scene: Scene, paper: Confusion, out: Path, t
         if not any(u.name == name for u in scene.unknowns):
             raise ValueError(f"{scene.name}: has no unknown {name!r}, which the fit rendered")
     top = max(c.log_likelihood for c in cells)
-    kept = [c for c in cells if c.log_likelihood >= top - NEGLIGIBLE_LOG_L]
-    all_w = cell_weights([c.log_likelihood for c in cells])
-    neglected = float(sum(w for c, w in zip(cells, all_w) if c not in kept))
+    negligible = np.array([c.log_likelihood < top - NEGLIGIBLE_LOG_L for c in cells])
+    kept = [c for c, n in zip(cells, negligible) if not n]
+    neglected = float(cell_weights([c.log_likelihood for c in cells])[negligible].sum())
     out = Path(out)
     counts, done = [], 0
     for k in sorted({c.point for c in kept}):
@@ -236,26 +236,19 @@ def predict_held_out(fit_doc: dict, scene: Scene, paper: Confusion, out: Path, t
     work = out / "reexposed"
     if work.is_dir() and not any(work.iterdir()):
         work.rmdir()
-    order = {id(c): i for i, c in enumerate(kept)}
-    counts.sort(key=lambda t: order[id(t[0])])
-    ordered = tuple(c for c, _ in counts)
+    ordered = tuple(c for c, _ in counts)  # the fit's order: point, then power
     confusions = tuple(n.confusion for _, n in counts)
     weights = tuple(cell_weights([c.log_likelihood for c in ordered]).tolist())
     best = int(np.argmax([c.log_likelihood for c in ordered]))  # the first maximum, as the fit's best()
-    labeller, hand = _labeller(scene), None
+    from slsim.scoring.labelling import HandLabeller
+
+    labeller, hand = HandLabeller.of_scene(scene), None
     if labeller is not None:
         hand = tuple(labeller.counts(n.hazard, n.contact_m, n.predicted)[1] for _, n in counts)
     return HeldOutPrediction(scene.name, threshold_from, ordered, confusions, weights, neglected,
                              PredictiveCheck(paper, confusions, weights), best,
                              None if labeller is None else labeller.to_dict(), hand)
 
-
-def _labeller(scene: Scene):
-    """The scene's model of the paper's hand labels, or None (the exact label)."""
-    from slsim.scoring.labelling import HandLabeller
-
-    h = scene.hazard.hand_label if scene.hazard is not None else None
-    return None if h is None else HandLabeller(h.miss_rate_per_end, h.min_contact_m)
 
 
 def plot_held_out(result: HeldOutPrediction, path: Path) -> Path:

@@ -168,6 +168,13 @@ class HandLabeller:
     def to_dict(self) -> dict:
         return {"miss_rate_per_end": self.miss_rate_per_end, "min_contact_m": self.min_contact_m}
 
+    @classmethod
+    def of_scene(cls, scene) -> HandLabeller | None:
+        """The scene's model of the paper's hand labels (``hazard.hand_label``),
+        or None where it has none (the exact label)."""
+        h = scene.hazard.hand_label if scene.hazard is not None else None
+        return None if h is None else cls(h.miss_rate_per_end, h.min_contact_m)
+
 
 def frame_contacts(records) -> tuple[np.ndarray, np.ndarray]:
     """(geometric label, ``obstacle_contact_m`` with NaN where absent) of a
