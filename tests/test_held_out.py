@@ -12,6 +12,7 @@ import pytest
 from support import ROOT
 
 from slsim.pipeline import field_fit, held_out, joint_fit, label_fit
+from slsim.pipeline.cell_cache import StaleCell
 from slsim.scoring.confusion import Confusion
 
 POWERS = [0.05, 0.1, 0.2]
@@ -89,11 +90,11 @@ def test_each_cell_is_scored_at_the_day_threshold_of_that_cell_and_weighted_by_t
     again = held_out.predict_held_out(_fit_doc(), _scene(), paper, tmp_path, "day")
     assert calls["scores"] == calls["sets"] == [] and again.to_dict() == r.to_dict()
     # one lost cell is scored again, and only it
-    next((tmp_path / "cells").glob("0000_0.1W_*")).unlink()
+    next((tmp_path / "cells" / "gravel_albedo_spread=0.1").glob("0.1W_*")).unlink()
     held_out.predict_held_out(_fit_doc(), _scene(), paper, tmp_path, "day")
     assert calls["scores"] == [(0.1, 101.0)] and calls["sets"] == [(0.1, 30, 4)]
     # cells scored for another scene are refused, not reused
-    with pytest.raises(held_out.StaleCell, match="cells/0000_0.1W_101DN.json: scored for another scene"):
+    with pytest.raises(StaleCell, match="cells/gravel_albedo_spread=0.1/0.1W_101DN.json: scored for another scene"):
         held_out.predict_held_out(_fit_doc(), _scene(beam_waist=1.5), paper, tmp_path, "day")
 
 

@@ -86,6 +86,7 @@ def test_the_fit_recovers_the_values_a_field_was_drawn_at(monkeypatch, tmp_path)
 
     monkeypatch.setattr(joint_fit, "condition_set", fake_set)
     monkeypatch.setattr(field_fit, "score_at_power", fake_score)
+    monkeypatch.setattr(joint_fit, "cell_key", lambda scene, values, *a, **kw: repr((values, kw)))
 
     class _Scene:
         unknowns = [type("U", (), {"name": "gravel_albedo_spread"})()]
@@ -112,6 +113,56 @@ def test_the_fit_recovers_the_values_a_field_was_drawn_at(monkeypatch, tmp_path)
                                     (0.025, 0.12))
     assert bounded.best()["laser_power"] <= 0.12 and max(bounded.profiles["laser_power"].values) <= 0.12
     assert bounded.log_likelihood.shape == (4, 9)
+
+
+def test_a_rerun_or_a_grown_grid_scores_only_the_cells_it_lacks(monkeypatch, tmp_path):
+    """Sets and scored cells are kept by value: a rerun scores nothing and
+    makes no set; a value added between two and a new power score only the
+    new cells (and make sets only where a cell is new); a kept cell made for
+    another scene is refused."""
+    from slsim.config import load_scene
+    from slsim.config.unknowns import with_values
+    from slsim.pipeline import field_fit
+    from slsim.pipeline.cell_cache import StaleCell
+
+    calls = {"sets": [], "scores": []}
+
+    def fake_set(scene, values, frames, folder, seed, crop):
+        calls["sets"].append((scene.name, values["gravel_albedo_spread"]))
+        return Path(folder)
+
+    def fake_score(folder, power_w, work_dir, seed=None, params=None, condition=None):
+        calls["scores"].append((condition, Path(folder).parent.name, power_w))
+        return field_fit.PowerPoint(condition, power_w, None, 40.0, Confusion(tp=9, tn=18, fp=2, fn=1))
+
+    monkeypatch.setattr(joint_fit, "condition_set", fake_set)
+    monkeypatch.setattr(field_fit, "score_at_power", fake_score)
+    scenes = {n: load_scene(ROOT / "scenes" / f"{n}.yaml") for n in ("bumper_night_1p2m", "bumper_day_1p2m")}
+    field = {n: Confusion(tp=90, tn=180, fp=20, fn=10) for n in scenes}
+
+    def run(spreads, powers, sc=scenes):
+        calls["sets"].clear()
+        calls["scores"].clear()
+        return joint_fit.fit_unknowns(sc, field, {"gravel_albedo_spread": spreads}, powers, 10, tmp_path)
+
+    first = run([0.1, 0.3], [0.05, 0.1, 0.2])
+    assert len(calls["scores"]) == 2 * 3 * 2 and len(calls["sets"]) == 4
+    assert (tmp_path / "scored" / "gravel_albedo_spread=0.3" / "bumper_day_1p2m_0.1W.json").is_file()
+    again = run([0.1, 0.3], [0.05, 0.1, 0.2])
+    assert calls["scores"] == calls["sets"] == [] and again.to_dict() == first.to_dict()
+    grown = run([0.1, 0.2, 0.3], [0.05, 0.1, 0.14, 0.2])
+    new = sorted((p, w) for _, p, w in calls["scores"])
+    assert new == sorted([("gravel_albedo_spread=0.2", w) for w in (0.05, 0.1, 0.14, 0.2)] * 2
+                         + [("gravel_albedo_spread=0.1", 0.14)] * 2 + [("gravel_albedo_spread=0.3", 0.14)] * 2)
+    assert sorted(calls["sets"]) == sorted((n, v) for n in scenes for v in (0.1, 0.2, 0.3))
+    assert grown.log_likelihood.shape == (3, 4) and len(grown.scored) == 3 * 4 * 2
+    # the cells kept at the old points are the ones scored before, in place
+    old = {(c["gravel_albedo_spread"], c["condition"], c["power_w"]): c["tp"] for c in first.scored}
+    assert all(old[k] == c["tp"] for c in grown.scored
+               if (k := (c["gravel_albedo_spread"], c["condition"], c["power_w"])) in old)
+    changed = dict(scenes, bumper_day_1p2m=with_values(scenes["bumper_day_1p2m"], {"beam_waist": 1.5}))
+    with pytest.raises(StaleCell, match="bumper_day_1p2m_0.05W.json: scored for another scene"):
+        run([0.1, 0.3], [0.05, 0.1, 0.2], changed)
 
 
 def test_the_power_is_not_a_rendered_unknown(tmp_path):

@@ -62,7 +62,8 @@ def test_axes_parse_and_refuse():
     assert parse_axis("0.01:1:10", "--x") == pytest.approx(tuple(np.linspace(0.01, 1, 10)))
     assert parse_axis("808", "--x") == (808.0,)
     assert parse_axis("0.001:1:4:log", "--x") == pytest.approx((0.001, 0.01, 0.1, 1.0))
-    for bad in ("1:2", "a:b:3", "1:2:0", "", "0:1:3:log", "1:2:3:lin"):
+    assert parse_axis("0.05,0.2,0.1", "--x") == (0.05, 0.2, 0.1)
+    for bad in ("1:2", "a:b:3", "1:2:0", "", "0:1:3:log", "1:2:3:lin", "0.1,a", "0.1,0.2:3"):
         with pytest.raises(ValueError, match="--x"):
             parse_axis(bad, "--x")
     with pytest.raises(ValueError, match="--laser-power-w"):

@@ -65,7 +65,8 @@ def fit_power(
     sets: List[Path] = typer.Argument(..., metavar="SET...", help="Finished `slsim dataset --exr` sets of the "
                                       "conditions to fit jointly (seed 000 Fig. 13's night and day 1.2 m).",
                                       show_default=False),
-    powers: str = typer.Option("0.02:0.4:13:log", "--laser-power-w", help="The power grid [W]: A:B:N or A:B:N:log."),
+    powers: str = typer.Option("0.02:0.4:13:log", "--laser-power-w", help="The power grid [W]: A:B:N, A:B:N:log "
+                               "or v1,v2,..."),
     out: Optional[Path] = typer.Option(None, "-o", "--out", help="Folder for fit.json and fit.png.",
                                        show_default=False),
     seed: Optional[int] = typer.Option(None, "--seed", help="Noise seed of the re-exposures (default: each set's)."),
@@ -165,8 +166,7 @@ def _rendered_grid(specs: list[str]) -> dict[str, list[float]]:
         if not sep or not name or not values.strip():
             _fail(f"--vary {spec!r}: give NAME=A:B:N or NAME=v1,v2,...")
         try:
-            grid[name] = ([float(v) for v in values.split(",")] if "," in values
-                          else parse_axis(values, f"--vary {name}"))
+            grid[name] = list(parse_axis(values, f"--vary {name}"))
         except ValueError as exc:
             _fail(f"--vary {spec!r}: {exc}")
         if len(set(grid[name])) < 2:
@@ -208,7 +208,7 @@ def fit(
     vary: List[str] = typer.Option([], "--vary", help="A rendered unknown and its grid, NAME=A:B:N[:log] or "
                                    "NAME=v1,v2,... (repeatable: the grid is their product).", show_default=False),
     powers: str = typer.Option("0.02:0.4:13:log", "--laser-power-w", help="The power grid [W] (re-exposed, no "
-                               "render): A:B:N or A:B:N:log."),
+                               "render): A:B:N, A:B:N:log or v1,v2,..."),
     out: Path = typer.Option(..., "-o", "--out", help="Folder for the sets (resumable), fit.json and fit.png.",
                              show_default=False),
     frames: int = typer.Option(300, "--frames", help="Frames per condition and rendered point."),
@@ -221,6 +221,7 @@ def fit(
     the paper's TP/FN and FP/TN (their posterior predictive law given the
     simulated counts) summed over the conditions and profiled for each
     unknown."""
+    from slsim.pipeline.cell_cache import StaleCell
     from slsim.pipeline.joint_fit import fit_unknowns, plot_joint_fit
     from slsim.products.io import to_json
     from slsim.scoring.confusion import PAPER_FIG13
@@ -250,8 +251,11 @@ def fit(
     with _run_failures(), Progress(TextColumn("fit"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
                                    transient=True) as bar:
         task = bar.add_task("cells", total=cells)
-        result = fit_unknowns(cfgs, {n: PAPER_FIG13[n] for n in cfgs}, grid, power_grid, frames, out, seed,
-                              progress=lambda d, t: bar.update(task, completed=d))
+        try:
+            result = fit_unknowns(cfgs, {n: PAPER_FIG13[n] for n in cfgs}, grid, power_grid, frames, out, seed,
+                                  progress=lambda d, t: bar.update(task, completed=d))
+        except StaleCell as exc:
+            _fail(str(exc))
         from slsim.products.atomic import committed_files
 
         document = {"conditions": sorted(cfgs), "frames": frames, "seed": seed, **result.to_dict()}
@@ -357,7 +361,8 @@ def predict(
     weight, each cell weighted by the fitted conditions' likelihood, and
     the paper's counts placed on the resulting predictive laws. The fit and
     the scenes are not changed."""
-    from slsim.pipeline.held_out import StaleCell, plot_held_out, predict_held_out, prediction_text
+    from slsim.pipeline.cell_cache import StaleCell
+    from slsim.pipeline.held_out import plot_held_out, predict_held_out, prediction_text
     from slsim.products.io import to_json
     from slsim.scoring.confusion import PAPER_FIG13
 

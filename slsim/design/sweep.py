@@ -97,9 +97,12 @@ def sun_variant(scene: Scene, model: str, elevation_deg: float | None = None) ->
 
 def parse_axis(text: str, option: str) -> tuple[float, ...]:
     """``A:B:N`` -> N values evenly from A to B; ``A:B:N:log`` -> N values
-    evenly in log from A to B (both > 0); ``A`` alone: one value."""
+    evenly in log from A to B (both > 0); ``v1,v2,...`` -> those values;
+    ``A`` alone: one value."""
     parts = text.split(":")
     try:
+        if "," in text and len(parts) == 1:
+            return tuple(float(v) for v in text.split(","))
         if len(parts) == 1:
             return (float(parts[0]),)
         if len(parts) in (3, 4):
@@ -109,8 +112,8 @@ def parse_axis(text: str, option: str) -> tuple[float, ...]:
             return tuple((np.geomspace(a, b, n) if len(parts) == 4 else np.linspace(a, b, n)).tolist())
     except ValueError:
         pass
-    raise ValueError(f"{option}: give A:B:N (N values from A to B), A:B:N:log (evenly in log, A and B > 0) "
-                     f"or one number (got {text!r})")
+    raise ValueError(f"{option}: give A:B:N (N values from A to B), A:B:N:log (evenly in log, A and B > 0), "
+                     f"v1,v2,... or one number (got {text!r})")
 
 
 def _variant(scene: Scene, wavelength_nm: float, range_m: float | None, elevation_deg: float | None) -> Scene:

@@ -11,9 +11,10 @@ the ``threshold_from`` condition (day 1.2 m) chose at the same cell, the
 rule the shipped 0.7 m scene fixes at the best cell. At every rendered
 point that carries weight, the held-out condition gets its protocol set
 (the fit's frames and seed: common random numbers along each unknown), in
-``OUT/sets/<k>/<condition>``; each of the fit's powers re-exposes it (no
+``OUT/sets/<point>/<condition>`` (the point named by its values,
+:mod:`slsim.pipeline.cell_cache`); each of the fit's powers re-exposes it (no
 render) and is scored on the exact label, the scored cell kept in
-``OUT/cells`` (with its per-frame verdicts and labels, and a digest of
+``OUT/cells/<point>`` (with its per-frame verdicts and labels, and a digest of
 what it depends on, :func:`cell_key`) so an interrupted run resumes where
 it stopped. Where the scene models the paper's labeller
 (``hazard.hand_label``), each cell is scored with it too, from the kept
@@ -27,13 +28,14 @@ the end; nothing here feeds back into the fit or the scenes.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from slsim.config.models import Scene
+from slsim.pipeline.cell_cache import cell_key as cache_key
+from slsim.pipeline.cell_cache import point_name, read_cell, write_cell
 from slsim.scoring.agreement import F1_TOLERANCE
 from slsim.scoring.confusion import Confusion
 from slsim.scoring.predictive import PredictiveCheck, cell_weights, effective_cells
@@ -126,28 +128,15 @@ class HeldOutPrediction:
         return {**doc, "cells": rows}
 
 
-class StaleCell(ValueError):
-    """A scored cell in ``OUT/cells`` made for another scene, fit point,
-    frame count, seed or crop."""
-
-
 def _cell_path(out: Path, cell: FitCell) -> Path:
-    return out / "cells" / f"{cell.point:04d}_{cell.power_w:.6g}W_{cell.threshold_dn:g}DN.json"
+    return out / "cells" / point_name(cell.values) / f"{cell.power_w:.6g}W_{cell.threshold_dn:g}DN.json"
 
 
 def cell_key(scene: Scene, cell: FitCell, frames: int, seed: int, crop: str | None) -> str:
-    """What a scored cell depends on, as a digest: the scene at the cell's
-    values (as its frames depend on it), the set's frames, seed and crop,
-    the power and the threshold."""
-    import hashlib
-
-    from slsim.config.unknowns import with_values
-    from slsim.pipeline.sets import rendered_scene
-    from slsim.products.io import to_json
-
-    what = {"scene": rendered_scene(with_values(scene, cell.values)), "frames": frames, "seed": seed, "crop": crop,
-            "power_w": cell.power_w, "threshold_dn": cell.threshold_dn}
-    return hashlib.sha256(to_json(what).encode()).hexdigest()
+    """What a scored cell depends on (:func:`slsim.pipeline.cell_cache.cell_key`):
+    the scene at the cell's values, the set's frames, seed and crop, the
+    power and the threshold."""
+    return cache_key(scene, cell.values, frames, seed, crop, power_w=cell.power_w, threshold_dn=cell.threshold_dn)
 
 
 @dataclass(frozen=True)
@@ -176,14 +165,8 @@ class ScoredCell:
 
 
 def _cached(out: Path, cell: FitCell, key: str) -> ScoredCell | None:
-    path = _cell_path(out, cell)
-    if not path.is_file():
-        return None
-    c = json.loads(path.read_text())
-    if c.get("key") != key or "frames" not in c:
-        raise StaleCell(f"{path}: scored for another scene, fit point, frame count, seed or crop; "
-                        "give a new -o (or remove its cells/ and sets/)")
-    return ScoredCell.from_dict(c)
+    kept = read_cell(_cell_path(out, cell), key, needs=("frames",))
+    return None if kept is None else ScoredCell.from_dict(kept)
 
 
 def _scored_cell(set_folder: Path, cell: FitCell, out: Path, condition: str, key: str) -> ScoredCell:
@@ -191,13 +174,11 @@ def _scored_cell(set_folder: Path, cell: FitCell, out: Path, condition: str, key
     scored and kept in ``out/cells``."""
     from slsim.pipeline.field_fit import score_at_power
     from slsim.pipeline.label_fit import set_frames
-    from slsim.products.atomic import committed_files
 
     s = score_at_power(set_folder, cell.power_w, out / "reexposed", condition=condition,
                        threshold_dn=cell.threshold_dn)
     scored = ScoredCell(s.confusion, *set_frames(set_folder, s.verdicts))
-    with committed_files(_cell_path(out, cell)) as (tmp,):
-        tmp.write_text(json.dumps({**s.to_dict(), **scored.to_dict(), "key": key}) + "\n")
+    write_cell(_cell_path(out, cell), {**s.to_dict(), **scored.to_dict()}, key)
     return scored
 
 
@@ -227,7 +208,7 @@ def predict_held_out(fit_doc: dict, scene: Scene, paper: Confusion, out: Path, t
         folder = None
         if any(v is None for v in known.values()):  # a point whose cells are all scored needs no set
             folder = condition_set(scene, mine[0].values, int(fit_doc["frames"]),
-                                   out / "sets" / f"{k:04d}" / scene.name, int(fit_doc["seed"]), crop)
+                                   out / "sets" / point_name(mine[0].values) / scene.name, int(fit_doc["seed"]), crop)
         for c in mine:
             counts.append((c, known[id(c)] or _scored_cell(folder, c, out, scene.name, keys[id(c)])))
             done += 1

@@ -4,11 +4,15 @@
 The fit is a grid. Unknowns that change rays (gravel albedo spread, lens
 blur, ...) are *rendered*: at every point of their grid (the cartesian
 product of each one's values) every condition gets a labelled set, made
-under its protocol with its passes kept, in ``OUT/sets/<k>/<condition>``
-(finished sets, so an interrupted fit resumes). The laser power is linear
-and costs no render: each set is re-exposed at every power of its grid
+under its protocol with its passes kept, in ``OUT/sets/<point>/<condition>``,
+the point named by its values (:mod:`slsim.pipeline.cell_cache`, so a grid
+can grow and keeps what was made). The laser power is linear and costs no
+render: each set is re-exposed at every power of its grid
 (:func:`slsim.pipeline.field_fit.score_at_power`, the protocol's shutter
-and F1-best T at that power). The log-likelihood of the field's
+and F1-best T at that power), and each scored cell is kept in
+``OUT/scored/<point>`` with a digest of what it depends on: an interrupted
+or extended fit scores only the cells it lacks, and makes a set only
+where one is lacking. The log-likelihood of the field's
 TP/FN and FP/TN (given the simulated counts: the posterior predictive law
 of :mod:`slsim.scoring.likelihood`), summed over the conditions, fills a
 table over (rendered point, power); each unknown's profile (the table
@@ -31,6 +35,13 @@ from pathlib import Path
 import numpy as np
 
 from slsim.config.models import Scene
+from slsim.pipeline.cell_cache import (
+    cell_key,
+    own_values,
+    point_name,
+    read_cell,
+    write_cell,
+)
 from slsim.scoring.confusion import Confusion
 from slsim.scoring.likelihood import ProfileFit, profile_fit, simulated_log_likelihood
 
@@ -103,12 +114,34 @@ def condition_set(scene: Scene, values: dict[str, float], frames: int, folder: P
     from slsim.pipeline.protocol import apply_protocol
     from slsim.pipeline.sets import DatasetRequest
 
-    own = {n: v for n, v in values.items() if any(u.name == n for u in scene.unknowns)}
-    varied, request = apply_protocol(with_values(scene, own),
+    varied, request = apply_protocol(with_values(scene, own_values(scene, values)),
                                      DatasetRequest(frames=frames, seed=seed, reference_frames=True, exr=True,
                                                     crop=crop))
     run_dataset(varied, folder, request)
     return folder
+
+
+def _scored_cells(scene: Scene, name: str, values: dict[str, float], powers: list[float], frames: int, out: Path,
+                  seed: int, crop: str | None, tick=lambda: None) -> list[dict]:
+    """The condition ``name`` at the rendered ``values``, scored at every
+    power: each cell from ``OUT/scored/<point>`` where kept, else its set
+    (made only when a cell is missing) re-exposed, scored and kept;
+    ``tick()`` after each cell."""
+    from slsim.pipeline.field_fit import score_at_power
+
+    point = point_name(values)
+    paths = [out / "scored" / point / f"{name}_{p:.6g}W.json" for p in powers]
+    keys = [cell_key(scene, values, frames, seed, crop, power_w=p) for p in powers]
+    cells = [read_cell(path, key) for path, key in zip(paths, keys)]
+    folder = None
+    for i, (p, path, key) in enumerate(zip(powers, paths, keys)):
+        if cells[i] is None:
+            if folder is None:
+                folder = condition_set(scene, values, frames, out / "sets" / point / name, seed, crop)
+            cells[i] = score_at_power(folder, p, out / "reexposed", condition=name).to_dict()
+            write_cell(path, cells[i], key)
+        tick()
+    return cells
 
 
 def fit_unknowns(scenes: dict[str, Scene], field: dict[str, Confusion], rendered: dict[str, list[float]],
@@ -118,8 +151,6 @@ def fit_unknowns(scenes: dict[str, Scene], field: dict[str, Confusion], rendered
     ``rendered`` unknowns (name -> values) to ``field``'s counts over the
     conditions' ``scenes`` (module doc). ``progress(done, total)`` counts
     scored (point, power, condition) cells."""
-    from slsim.pipeline.field_fit import score_at_power
-
     missing = sorted(set(field) - set(scenes))
     if missing:
         raise ValueError(f"no scene for condition(s) {', '.join(missing)}")
@@ -130,18 +161,21 @@ def fit_unknowns(scenes: dict[str, Scene], field: dict[str, Confusion], rendered
             raise ValueError(f"no condition has the unknown {name!r}")
     points = grid_points(rendered)
     powers = sorted(float(p) for p in powers_w)
-    scored, total = [], len(points) * len(powers) * len(field)
-    work = Path(out) / "reexposed"
+    scored, done, total, out = [], [0], len(points) * len(powers) * len(field), Path(out)
+
+    def tick():
+        done[0] += 1
+        if progress:
+            progress(done[0], total)
+
     for k, point in enumerate(points):
         values = dict(zip(rendered, point))
-        sets = {name: condition_set(scenes[name], values, frames, Path(out) / "sets" / f"{k:04d}" / name,
-                                    seed, crop) for name in field}
-        for p in powers:
+        cells = {name: _scored_cells(scenes[name], name, values, powers, frames, out, seed, crop, tick)
+                 for name in field}
+        for j in range(len(powers)):
             for name in field:
-                s = score_at_power(sets[name], p, work, condition=name)
-                scored.append({"point": k, **values, **s.to_dict()})
-                if progress:
-                    progress(len(scored), total)
+                scored.append({"point": k, **values, **cells[name][j]})
+    work = out / "reexposed"
     if work.is_dir() and not any(work.iterdir()):
         work.rmdir()
     return from_scored(scored, field, rendered, powers, power_prior(scenes))
