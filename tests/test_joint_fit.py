@@ -188,6 +188,22 @@ def test_slsim_fit_refuses_a_bad_grid_with_one_line(tmp_path, args, message):
     assert "Traceback" not in result.output and not (tmp_path / "o").exists()
 
 
+def test_slsim_fit_refuses_a_kept_cell_of_another_scene_with_one_line(tmp_path):
+    from typer.testing import CliRunner
+
+    from slsim.cli import app
+
+    out = tmp_path / "o"
+    stale = out / "scored" / "gravel_albedo_spread=0.1" / "bumper_day_1p2m_0.1W.json"
+    stale.parent.mkdir(parents=True)
+    stale.write_text('{"key": "made for another scene", "tp": 1}\n')
+    scene = str(ROOT / "scenes" / "bumper_day_1p2m.yaml")
+    result = CliRunner().invoke(app, ["fit", scene, "--vary", "gravel_albedo_spread=0.1,0.2", "--laser-power-w",
+                                      "0.1,0.15,0.2", "--frames", "4", "-o", str(out)])
+    assert result.exit_code == 2 and "bumper_day_1p2m_0.1W.json: scored for another scene" in result.output
+    assert "Traceback" not in result.output and not (out / "fit.json").exists() and not (out / "sets").exists()
+
+
 def test_slsim_fit_refuses_the_held_out_condition(tmp_path):
     from typer.testing import CliRunner
 

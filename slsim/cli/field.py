@@ -223,6 +223,7 @@ def fit(
     unknown."""
     from slsim.pipeline.cell_cache import StaleCell
     from slsim.pipeline.joint_fit import fit_unknowns, plot_joint_fit
+    from slsim.products.atomic import OutputError
     from slsim.products.io import to_json
     from slsim.scoring.confusion import PAPER_FIG13
     from slsim.scoring.likelihood import interval_text
@@ -254,7 +255,7 @@ def fit(
         try:
             result = fit_unknowns(cfgs, {n: PAPER_FIG13[n] for n in cfgs}, grid, power_grid, frames, out, seed,
                                   progress=lambda d, t: bar.update(task, completed=d))
-        except StaleCell as exc:
+        except (StaleCell, OutputError) as exc:
             _fail(str(exc))
         from slsim.products.atomic import committed_files
 
