@@ -29,6 +29,11 @@ def point_name(values: dict[str, float]) -> str:
     return ",".join(f"{name}={float(v):.6g}" for name, v in sorted(values.items()))
 
 
+def set_folder(out: Path, values: dict[str, float], condition: str) -> Path:
+    """Where a grid run keeps ``condition``'s set at the rendered ``values``: ``OUT/sets/<point>/<condition>``."""
+    return Path(out) / "sets" / point_name(values) / condition
+
+
 def own_values(scene: Scene, values: dict[str, float]) -> dict[str, float]:
     """The ``values`` of the unknowns ``scene`` has (a condition is made at its own unknowns only)."""
     return {n: v for n, v in values.items() if any(u.name == n for u in scene.unknowns)}

@@ -35,7 +35,7 @@ import numpy as np
 
 from slsim.config.models import Scene
 from slsim.pipeline.cell_cache import cell_key as cache_key
-from slsim.pipeline.cell_cache import point_name, read_cell, write_cell
+from slsim.pipeline.cell_cache import point_name, read_cell, set_folder, write_cell
 from slsim.scoring.agreement import F1_TOLERANCE
 from slsim.scoring.confusion import Confusion
 from slsim.scoring.predictive import PredictiveCheck, cell_weights, effective_cells
@@ -171,7 +171,7 @@ def _cached(out: Path, cell: FitCell, key: str) -> ScoredCell | None:
 
 def _scored_cell(set_folder: Path, cell: FitCell, out: Path, condition: str, key: str) -> ScoredCell:
     """The held-out set at ``cell``'s power and threshold, re-exposed,
-    scored and kept in ``out/cells``."""
+    scored and kept in ``out/cells/<point>``."""
     from slsim.pipeline.field_fit import score_at_power
     from slsim.pipeline.label_fit import set_frames
 
@@ -208,7 +208,7 @@ def predict_held_out(fit_doc: dict, scene: Scene, paper: Confusion, out: Path, t
         folder = None
         if any(v is None for v in known.values()):  # a point whose cells are all scored needs no set
             folder = condition_set(scene, mine[0].values, int(fit_doc["frames"]),
-                                   out / "sets" / point_name(mine[0].values) / scene.name, int(fit_doc["seed"]), crop)
+                                   set_folder(out, mine[0].values, scene.name), int(fit_doc["seed"]), crop)
         for c in mine:
             counts.append((c, known[id(c)] or _scored_cell(folder, c, out, scene.name, keys[id(c)])))
             done += 1

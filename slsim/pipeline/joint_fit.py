@@ -40,6 +40,7 @@ from slsim.pipeline.cell_cache import (
     own_values,
     point_name,
     read_cell,
+    set_folder,
     write_cell,
 )
 from slsim.scoring.confusion import Confusion
@@ -88,8 +89,8 @@ class JointFit:
 
     def to_dict(self) -> dict:
         return {"rendered": {n: list(v) for n, v in self.rendered.items()}, "laser_power_w": list(self.powers_w),
-                "fitted_laser_power_w": list(self.fitted_powers_w),
-                "best": self.best(), "tied_best": self.tied_best(), "profiles": {n: p.to_dict() for n, p in self.profiles.items()},
+                "fitted_laser_power_w": list(self.fitted_powers_w), "best": self.best(), "tied_best": self.tied_best(),
+                "profiles": {n: p.to_dict() for n, p in self.profiles.items()},
                 "log_likelihood": self.log_likelihood.tolist(), "points": list(self.scored)}
 
 
@@ -137,7 +138,7 @@ def _scored_cells(scene: Scene, name: str, values: dict[str, float], powers: lis
     for i, (p, path, key) in enumerate(zip(powers, paths, keys)):
         if cells[i] is None:
             if folder is None:
-                folder = condition_set(scene, values, frames, out / "sets" / point / name, seed, crop)
+                folder = condition_set(scene, values, frames, set_folder(out, values, name), seed, crop)
             cells[i] = score_at_power(folder, p, out / "reexposed", condition=name).to_dict()
             write_cell(path, cells[i], key)
         tick()
